@@ -7,9 +7,9 @@ highway-env with it, is imported only when an environment is made.
 
 from __future__ import annotations
 
-from lc_env.profiles import PROFILE_LIMITS, PROFILES, G, profile_limit
+from lc_env.constants import DEFAULT_LANE_WIDTH, G
+from lc_env.profiles import PROFILE_LIMITS, PROFILES, profile_limit
 from lc_env.trajectory import (
-    DEFAULT_LANE_WIDTH,
     duration,
     lateral_offset,
     peak_lateral_accel,

@@ -12,9 +12,11 @@ plain Python floats for the environment's per-step hot path (a test checks they 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-from lc_env._validation import as_float_array
+from lc_env.validation import as_float_array
 
 __all__ = [
     "ACTION_LOW",
@@ -23,6 +25,7 @@ __all__ = [
     "sx_to_action",
     "clip_action_one",
     "action_to_sx_one",
+    "sx_from_predict",
 ]
 
 ACTION_LOW = -1.0
@@ -63,3 +66,20 @@ def action_to_sx_one(action: float, sx_min: float, sx_max: float) -> float:
     # clip_action_one inlined: this runs on every environment step, where calls add up.
     a = min(max(action, ACTION_LOW), ACTION_HIGH)
     return min(sx_min + 0.5 * (a + 1.0) * (sx_max - sx_min), sx_max)
+
+
+def sx_from_predict(policy: Any, X: object) -> np.ndarray:
+    """S_x (m), shape (N,), that ``policy.predict`` chooses on scenarios X (N, 3) m/s, m, m.
+
+    ``policy`` is anything with Stable-Baselines3's ``predict(observation, ...)`` (an SB3 model,
+    a planner, an RL Zoo agent). It sees the environment's float32 observations, is asked for
+    deterministic actions, and its actions are mapped onto the float64 ranges exactly as the
+    environment maps them (clipped to [-1, 1], then :func:`action_to_sx`). A non-finite action
+    or one of another shape than (N, 1) raises ``ValueError``.
+    """
+    X = np.asarray(X, dtype=np.float64).reshape(-1, 3)
+    action, _ = policy.predict(X.astype(np.float32), deterministic=True)
+    a = np.asarray(action, dtype=np.float64).reshape(len(X), -1)
+    if a.shape[1] != 1:
+        raise ValueError(f"policy actions must have shape (N, 1), got {a.shape}")
+    return action_to_sx(a[:, 0], X[:, 1], X[:, 2])

@@ -12,8 +12,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lc_env._validation import as_float_array, require_ordered_range, require_positive
 from lc_env.actions import ACTION_HIGH, ACTION_LOW, action_to_sx_one, clip_action_one
+from lc_env.constants import (
+    DEFAULT_LANE_WIDTH,
+    SAFETY_CHECKS,
+    SPEED_RANGE,
+    SX_BOUNDS,
+    TRAFFIC_SOURCES,
+)
 from lc_env.gap_acceptance import (
     GapAcceptanceConfig,
     SurroundingVehicles,
@@ -22,16 +28,17 @@ from lc_env.gap_acceptance import (
 )
 from lc_env.optimum import optimal_sx_one
 from lc_env.profiles import profile_limit
-from lc_env.scenarios.base import SCENARIO_SOURCES, Scenario
-from lc_env.scenarios.synthetic import SPEED_RANGE_KMH, SX_BOUNDS, sample_synthetic
+from lc_env.scenarios.base import Scenario
+from lc_env.scenarios.synthetic import sample_synthetic
 from lc_env.scoring import COMFORT_LABELS, RewardConfig, score_one
-from lc_env.trajectory import DEFAULT_LANE_WIDTH
+from lc_env.validation import (
+    as_float_array,
+    require_choice,
+    require_ordered_range,
+    require_positive,
+)
 
 __all__ = ["LaneChangeEnv", "SAFETY_CHECKS", "RESET_OPTIONS"]
-
-SAFETY_CHECKS = ("predict", "simulate")
-"""Valid values of the ``safety_check`` keyword."""
-
 
 RESET_OPTIONS = ("scenario",)
 """Valid keys of ``reset(options=...)``."""
@@ -49,12 +56,6 @@ def _reset_options(options: object) -> Mapping[str, Any]:
             f"valid: {', '.join(map(repr, RESET_OPTIONS))}"
         )
     return options
-
-
-def _choice(name: str, value: object, valid: tuple[str, ...]) -> str:
-    if not isinstance(value, str) or value not in valid:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, valid))}, got {value!r}")
-    return value
 
 
 class LaneChangeEnv(gym.Env):
@@ -162,10 +163,10 @@ class LaneChangeEnv(gym.Env):
         highway_config: Any = None,
     ) -> None:
         super().__init__()
-        self.traffic = _choice("traffic", traffic, SCENARIO_SOURCES)
-        self.safety_check = _choice("safety_check", safety_check, SAFETY_CHECKS)
+        self.traffic = require_choice("traffic", traffic, TRAFFIC_SOURCES)
+        self.safety_check = require_choice("safety_check", safety_check, SAFETY_CHECKS)
         if render_mode is not None:
-            _choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
+            require_choice("render_mode", render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
         self.profile = profile
         self.a_lim = profile_limit(profile)
@@ -193,7 +194,7 @@ class LaneChangeEnv(gym.Env):
         elif highway_config is not None:
             raise ValueError("highway_config applies only to traffic='highway'")
 
-        v_lo, v_hi = SPEED_RANGE_KMH[0] / 3.6, SPEED_RANGE_KMH[1] / 3.6
+        v_lo, v_hi = SPEED_RANGE
         self.observation_space = spaces.Box(
             low=np.array([v_lo, SX_BOUNDS[0], SX_BOUNDS[0]], dtype=np.float32),
             high=np.array([v_hi, SX_BOUNDS[1], SX_BOUNDS[1]], dtype=np.float32),

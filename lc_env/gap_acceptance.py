@@ -31,7 +31,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from lc_env._validation import as_float_array, require_positive
+from lc_env.constants import SX_BOUNDS
+from lc_env.validation import as_float_array, require_positive
 
 __all__ = [
     "GapAcceptanceConfig",
@@ -66,7 +67,7 @@ class GapAcceptanceConfig:
     time_headway: float = 0.5
     lateral_margin: float = 0.0
     post_horizon: float = 1.0
-    sx_bounds: tuple[float, float] = (5.0, 250.0)
+    sx_bounds: tuple[float, float] = SX_BOUNDS
     resolution: float = 0.5
     min_width: float = 5.0
 

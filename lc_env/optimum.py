@@ -21,8 +21,9 @@ import math
 
 import numpy as np
 
-from lc_env._validation import require_ordered_range, require_positive
-from lc_env.trajectory import DEFAULT_LANE_WIDTH, sx_for_peak_accel
+from lc_env.constants import DEFAULT_LANE_WIDTH
+from lc_env.trajectory import sx_for_peak_accel
+from lc_env.validation import require_ordered_range, require_positive
 
 __all__ = [
     "LIMIT_RTOL",

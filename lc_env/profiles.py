@@ -11,8 +11,9 @@ from types import MappingProxyType
 
 import numpy as np
 
-G = 9.81
-"""Standard gravity used throughout, m/s²."""
+from lc_env.constants import G
+
+__all__ = ["G", "PROFILE_LIMITS_G", "PROFILE_LIMITS", "PROFILES", "profile_limit"]
 
 PROFILE_LIMITS_G = MappingProxyType({"baseline": 0.12, "comfort": 0.03, "mobility": 0.30})
 """Peak lateral-acceleration limit of each named profile, in units of g."""
@@ -21,6 +22,7 @@ PROFILE_LIMITS = MappingProxyType({k: v * G for k, v in PROFILE_LIMITS_G.items()
 """Peak lateral-acceleration limit of each named profile, m/s²."""
 
 PROFILES = tuple(PROFILE_LIMITS)
+"""The named profiles, in the paper's order."""
 
 
 def profile_limit(profile: str | float) -> float:
@@ -29,26 +31,17 @@ def profile_limit(profile: str | float) -> float:
     Raises ``ValueError`` for an unknown name (listing the valid ones) or a limit that is not
     a finite positive number. A bool is refused too: ``True`` would otherwise pass as 1.0 m/s².
     """
+    expected = f"profile must be one of {', '.join(PROFILES)} or a positive limit in m/s²"
     if isinstance(profile, (bool, np.bool_)) or getattr(profile, "dtype", None) == np.bool_:
-        raise ValueError(
-            f"profile must be one of {', '.join(PROFILES)} or a positive limit in m/s², "
-            f"got the bool {profile!r}"
-        )
+        raise ValueError(f"{expected}, got the bool {profile!r}")
     if isinstance(profile, str):
-        try:
-            return PROFILE_LIMITS[profile]
-        except KeyError:
-            raise ValueError(
-                f"profile must be one of {', '.join(PROFILES)} or a positive limit in m/s², "
-                f"got {profile!r}"
-            ) from None
+        if profile not in PROFILE_LIMITS:
+            raise ValueError(f"{expected}, got {profile!r}")
+        return PROFILE_LIMITS[profile]
     try:
         a_lim = float(profile)
     except (TypeError, ValueError):
-        raise ValueError(
-            f"profile must be one of {', '.join(PROFILES)} or a positive limit in m/s², "
-            f"got {profile!r}"
-        ) from None
+        raise ValueError(f"{expected}, got {profile!r}") from None
     if not math.isfinite(a_lim) or a_lim <= 0:
         raise ValueError(f"a_lim must be a finite limit > 0 m/s², got {profile!r}")
     return a_lim

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from lc_env.constants import mps_to_kmh
 from lc_env.trajectory import lateral_accel, lateral_offset
 
 __all__ = ["make_renderer", "HighwayRenderer", "PlotRenderer"]
@@ -58,7 +59,7 @@ class PlotRenderer:
         v, lo, hi, sy = scenario.speed, scenario.sx_min, scenario.sx_max, scenario.lane_width
         for ax in (ax_y, ax_a):
             ax.axvspan(lo, hi, color="tab:green", alpha=0.12, label="feasible range")
-        title = f"V_s = {v * 3.6:.1f} km/h, S_x in [{lo:.1f}, {hi:.1f}] m"
+        title = f"V_s = {mps_to_kmh(v):.1f} km/h, S_x in [{lo:.1f}, {hi:.1f}] m"
         if last is not None:
             sx = last["sx"]
             x = np.linspace(0.0, max(hi, sx) * 1.05, 300)

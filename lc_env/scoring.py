@@ -52,17 +52,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lc_env._validation import as_float_array, require_ordered_range, require_positive
+from lc_env.constants import DEFAULT_LANE_WIDTH, G
 from lc_env.optimum import LIMIT_RTOL, optimal_sx_one, optimal_sx_with_feasibility, within_limit
-from lc_env.profiles import G
 from lc_env.trajectory import (
-    DEFAULT_LANE_WIDTH,
     duration,
     endpoint_accel_step,
     interior_jerk_magnitude,
     lane_change_figures_one,
     peak_lateral_accel,
 )
+from lc_env.validation import as_float_array, require_ordered_range, require_positive
 
 __all__ = [
     "COMFORT_LABELS",

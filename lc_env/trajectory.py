@@ -30,7 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lc_env._validation import as_float_array, require_positive
+from lc_env.constants import DEFAULT_LANE_WIDTH
+from lc_env.validation import as_float_array, require_positive
 
 __all__ = [
     "DEFAULT_LANE_WIDTH",
@@ -49,9 +50,6 @@ __all__ = [
     "Trajectory",
     "sample_trajectory",
 ]
-
-DEFAULT_LANE_WIDTH = 3.5
-"""Default lateral displacement S_y (one lane), m."""
 
 SpeedProfile = Callable[[np.ndarray], np.ndarray]
 

@@ -1,15 +1,33 @@
-"""Personalized lane-change planning: oracle, datasets and the dual-head gated MLP planner.
+"""Personalized lane-change planning: the plan-time API.
 
-Importing this package is cheap: submodules load on first use, and inference needs numpy only
-(torch and scikit-learn are imported by training code alone).
+``import planner`` is cheap and loads no torch or scikit-learn: names load their module on
+first use, and planning needs numpy only.
+
+- :func:`load_pretrained` / :func:`load` — a shipped model by name, or an artifact directory
+  (:mod:`planner.catalog`); both return a :class:`Policy` with ``plan``, ``plan_batch`` and
+  SB3's ``predict``;
+- :func:`optimal_sx`, :func:`exhaustive_search` — the optimum S_x* (:mod:`planner.oracle`);
+- :func:`make_dataset` — the paper's three datasets (:mod:`planner.datasets`);
+- :class:`GatedPlanner`, :class:`SingleHeadPlanner` — the planners (:mod:`planner.inference`);
+- :func:`personalize_from_records` — a planner personalized from a driver's lane changes
+  (:mod:`planner.personalization`).
+
+Training (:mod:`planner.training`, torch), the SB3 agents (:mod:`planner.agents`), the
+comparison study (:mod:`planner.evaluation`) and the command line (:mod:`planner.cli`) are
+imported explicitly.
 """
 
 from __future__ import annotations
 
 import importlib
+import warnings
 from typing import Any
 
+from planner import _deprecated, _lazy
+
 __version__ = "0.1.0"
+
+_deprecated.install()  # old module paths (planner.artifacts, planner.gate, ...) still import
 
 # Public name -> module that defines it, loaded on first access (PEP 562).
 _LAZY = {
@@ -17,33 +35,35 @@ _LAZY = {
     "optimal_sx_with_feasibility": "planner.oracle",
     "exhaustive_search": "planner.oracle",
     "make_dataset": "planner.datasets",
-    "load_dataset": "planner.datasets",
     "Dataset": "planner.datasets",
     "GatedPlanner": "planner.inference",
     "SingleHeadPlanner": "planner.inference",
     "PlanDetails": "planner.inference",
-    "load": "planner.artifacts",
-    "load_pretrained": "planner.artifacts",
-    "available_pretrained": "planner.artifacts",
-    "register_pretrained": "planner.artifacts",
-    "personalize_from_records": "planner.personalize",
-    "read_records": "planner.recordings",
-    "read_highd": "planner.highd",
-    "RecordSet": "planner.recordings",
-    "load_agent": "planner.agents",
+    "Policy": "planner.catalog",
+    "load": "planner.catalog",
+    "load_pretrained": "planner.catalog",
+    "available_pretrained": "planner.catalog",
+    "register_pretrained": "planner.catalog",
+    "personalize_from_records": "planner.personalization.workflow",
+    "read_records": "planner.personalization.recordings",
+    "read_highd": "planner.personalization.highd",
+    "RecordSet": "planner.personalization.recordings",
 }
 
-__all__ = sorted(_LAZY)
+# Names this package exported before; they still work, with a DeprecationWarning.
+_DEPRECATED = {
+    "load_dataset": ("planner.datasets", "load_dataset", "planner.Dataset.from_csv(path)"),
+    "load_agent": ("planner.agents.artifact", "load_agent", "planner.load(path)"),
+}
+
+_lazy_getattr, __dir__, __all__ = _lazy.exports(__name__, _LAZY)
 
 
 def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'planner' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+    if name in _DEPRECATED:
+        module, attr, instead = _DEPRECATED[name]
+        warnings.warn(
+            f"planner.{name} is deprecated; use {instead}", DeprecationWarning, stacklevel=2
+        )
+        return getattr(importlib.import_module(module), attr)
+    return _lazy_getattr(name)

@@ -24,18 +24,27 @@ from __future__ import annotations
 import csv
 import io
 import os
+import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 from scipy.stats import beta, qmc
 
-from lc_env._atomic import atomic_write_text
-from lc_env._validation import as_float_array
+from lc_env.constants import (
+    DEFAULT_LANE_WIDTH,
+    MPS_PER_KMH,
+    SPEED_RANGE_KMH,
+    SX_BOUNDS,
+    mps_to_kmh,
+)
 from lc_env.profiles import PROFILES, profile_limit
-from lc_env.trajectory import DEFAULT_LANE_WIDTH
-from planner._columns import ScenarioColumns
+from lc_env.validation import as_float_array, require_choice, require_int
+from planner.columns import ScenarioColumns
+from planner.io import atomic_directory, atomic_write_text
 from planner.oracle import optimal_sx_with_feasibility
 
 __all__ = [
@@ -48,14 +57,15 @@ __all__ = [
     "baseline_grid",
     "lhs_scenarios",
     "off_grid_scenarios",
+    "splits_from_source",
+    "write_datasets",
     "load_dataset",
 ]
 
-KMH = 1.0 / 3.6
+KMH = MPS_PER_KMH
 """One km/h in m/s."""
 
-SPEED_RANGE_KMH = (20.0, 120.0)
-SX_RANGE = (5.0, 250.0)
+SX_RANGE = SX_BOUNDS
 MIN_WIDTH = 5.0
 """Smallest S_x,max − S_x,min sampled, m (the baseline grid's step)."""
 GRID_STEP = 5.0
@@ -178,7 +188,7 @@ class Dataset(ScenarioColumns):
             writer.writerow(
                 [
                     repr(v),
-                    repr(v * 3.6),
+                    repr(mps_to_kmh(v)),
                     repr(lo),
                     repr(hi),
                     repr(ys),
@@ -190,38 +200,48 @@ class Dataset(ScenarioColumns):
             )
         atomic_write_text(path, buf.getvalue())
 
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike[str]) -> Dataset:
+        """Read a CSV written by :meth:`to_csv`; refuses missing columns and bad values."""
+        path = Path(path)
+        with open(path, newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            missing = [c for c in cls.COLUMNS if c not in (reader.fieldnames or [])]
+            if missing:
+                raise ValueError(f"{path}: missing column(s) {', '.join(missing)}")
+            rows = list(reader)
+        if not rows:
+            raise ValueError(f"{path}: no rows")
+        profiles = {r["profile"] for r in rows}
+        if len(profiles) != 1:
+            raise ValueError(f"{path}: expected one profile, found {sorted(profiles)}")
+
+        def column(name: str) -> np.ndarray:
+            values = [r[name] for r in rows]
+            try:
+                return as_float_array(name, [float(x) for x in values])
+            except ValueError as exc:
+                raise ValueError(f"{path}: column {name}: {exc}") from None
+
+        X = np.column_stack([column("speed_mps"), column("sx_min"), column("sx_max")])
+        return cls(
+            profile=profiles.pop(),
+            a_lim=float(column("a_lim")[0]),
+            lane_width=float(column("lane_width")[0]),
+            X=X,
+            y=column("sx_star"),
+            feasible=column("feasible").astype(bool),
+        )
+
 
 def load_dataset(path: str | os.PathLike[str]) -> Dataset:
-    """Read a CSV written by :meth:`Dataset.to_csv`; refuses missing columns and bad values."""
-    path = Path(path)
-    with open(path, newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        missing = [c for c in Dataset.COLUMNS if c not in (reader.fieldnames or [])]
-        if missing:
-            raise ValueError(f"{path}: missing column(s) {', '.join(missing)}")
-        rows = list(reader)
-    if not rows:
-        raise ValueError(f"{path}: no rows")
-    profiles = {r["profile"] for r in rows}
-    if len(profiles) != 1:
-        raise ValueError(f"{path}: expected one profile, found {sorted(profiles)}")
-
-    def column(name: str) -> np.ndarray:
-        values = [r[name] for r in rows]
-        try:
-            return as_float_array(name, [float(x) for x in values])
-        except ValueError as exc:
-            raise ValueError(f"{path}: column {name}: {exc}") from None
-
-    X = np.column_stack([column("speed_mps"), column("sx_min"), column("sx_max")])
-    return Dataset(
-        profile=profiles.pop(),
-        a_lim=float(column("a_lim")[0]),
-        lane_width=float(column("lane_width")[0]),
-        X=X,
-        y=column("sx_star"),
-        feasible=column("feasible").astype(bool),
+    """Deprecated: use :meth:`Dataset.from_csv`."""
+    warnings.warn(
+        "planner.datasets.load_dataset is deprecated; use Dataset.from_csv(path)",
+        DeprecationWarning,
+        stacklevel=2,
     )
+    return Dataset.from_csv(path)
 
 
 def baseline_grid() -> np.ndarray:
@@ -247,25 +267,23 @@ def off_grid_scenarios(n: int, seed: int = 0) -> np.ndarray:
     within 1e-8 km/h or m of a grid value, or with sx_min = sx_max, are dropped and redrawn.
     Unlike the DESIGN.md ``synthetic`` source there is no 0.30 g acceptance test. Seeded.
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be an integer >= 1, got {n!r}")
+    n = require_int("n", n, minimum=1)
     rng = np.random.default_rng(seed)
     parts, have = [], 0
     while have < n:
-        m = int(n) - have
+        m = n - have
         speed_kmh = rng.uniform(*SPEED_RANGE_KMH, m)
         pair = np.sort(rng.uniform(*SX_RANGE, (m, 2)), axis=1)
         keep = ~_on_grid(np.column_stack([speed_kmh, pair])).any(axis=1) & (pair[:, 0] < pair[:, 1])
         parts.append(np.column_stack([speed_kmh * KMH, pair])[keep])
         have += int(keep.sum())
-    return np.concatenate(parts)[: int(n)]
+    return np.concatenate(parts)[:n]
 
 
 def lhs_scenarios(marginals: BetaMarginals, n: int, seed: int = 0) -> np.ndarray:
     """``n`` scenarios [speed m/s, sx_min m, sx_max m] by Latin hypercube with Beta marginals."""
-    if int(n) < 1:
-        raise ValueError(f"n must be >= 1, got {n!r}")
-    u = qmc.LatinHypercube(d=3, seed=np.random.default_rng(seed)).random(int(n))
+    n = require_int("n", n, minimum=1)
+    u = qmc.LatinHypercube(d=3, seed=np.random.default_rng(seed)).random(n)
     v_lo, v_hi = SPEED_RANGE_KMH
     s_lo, s_hi = SX_RANGE
     speed = (v_lo + (v_hi - v_lo) * beta.ppf(u[:, 0], *marginals.speed)) * KMH
@@ -292,12 +310,10 @@ def make_dataset(
         lane_width: S_y, m.
         marginals: override the Beta marginals of an LHS profile.
     """
-    if profile not in PROFILES:
-        raise ValueError(f"profile must be one of {', '.join(PROFILES)}, got {profile!r}")
-    if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
-        raise ValueError(f"n must be a positive integer or None, got {n!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    require_choice("profile", profile, PROFILES)
+    if n is not None:
+        n = require_int("n", n, minimum=1)
+    seed = require_int("seed", seed, minimum=0)
     a_lim = profile_limit(profile)
     if profile == "baseline":
         if marginals is not None:
@@ -306,10 +322,35 @@ def make_dataset(
         if n is not None:
             if n > len(X):
                 raise ValueError(f"n must be <= {len(X)} for the baseline grid, got {n!r}")
-            keep = np.sort(np.random.default_rng(seed).choice(len(X), size=int(n), replace=False))
+            keep = np.sort(np.random.default_rng(seed).choice(len(X), size=n, replace=False))
             X = X[keep]
     else:
         m = marginals if marginals is not None else SAMPLING_MARGINALS[profile]
-        X = lhs_scenarios(m, DEFAULT_SIZES[profile] if n is None else int(n), seed)
+        X = lhs_scenarios(m, DEFAULT_SIZES[profile] if n is None else n, seed)
     y, feasible = optimal_sx_with_feasibility(X[:, 0], X[:, 1], X[:, 2], a_lim, lane_width)
     return Dataset(profile, a_lim, float(lane_width), X, y, feasible)
+
+
+def splits_from_source(source: Mapping[str, Any]) -> tuple[Dataset, Dataset, Dataset]:
+    """Train / validation / test splits of the dataset a source record describes.
+
+    ``source`` is what a trained planner records of its data (``profile``, ``n``, ``seed``,
+    ``split_seed``, ``lane_width``; see :meth:`planner.training.DataSpec.source`), so the exact
+    splits can be regenerated from an artifact's metadata alone.
+    """
+    ds = make_dataset(
+        source["profile"],
+        n=source.get("n"),
+        seed=int(source.get("seed", 0)),
+        lane_width=float(source.get("lane_width", DEFAULT_LANE_WIDTH)),
+    )
+    return ds.split(int(source.get("split_seed", 0)))
+
+
+def write_datasets(datasets: Mapping[str, Dataset], out_dir: str | os.PathLike[str]) -> list[Path]:
+    """Write each dataset as ``<name>.csv`` into directory ``out_dir``; all files appear
+    together or not at all (an earlier ``out_dir`` survives a failure). Returns the paths."""
+    with atomic_directory(out_dir) as tmp:
+        for name, ds in datasets.items():
+            ds.to_csv(tmp / f"{name}.csv")
+    return [Path(out_dir) / f"{name}.csv" for name in datasets]

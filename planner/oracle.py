@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from lc_env._validation import require_positive
 from lc_env.optimum import optimal_sx, optimal_sx_with_feasibility, scenario_arrays, within_limit
 from lc_env.trajectory import DEFAULT_LANE_WIDTH, duration, peak_lateral_accel
+from lc_env.validation import require_positive
 
 __all__ = ["optimal_sx", "optimal_sx_with_feasibility", "exhaustive_search", "MAX_CANDIDATES"]
 

@@ -3,7 +3,7 @@ import stat
 
 import pytest
 
-from lc_env._atomic import atomic_directory, atomic_path, atomic_write_text
+from planner.io import atomic_directory, atomic_path, atomic_write_text
 
 
 def _umask() -> int:
@@ -36,7 +36,7 @@ def test_failures_keep_earlier_results(tmp_path):
 
 
 def test_a_users_own_directory_is_never_replaced(tmp_path):
-    from lc_env._atomic import OUTPUT_MARKER
+    from planner.io import OUTPUT_MARKER
 
     mine = tmp_path / "thesis"
     mine.mkdir()
@@ -55,7 +55,7 @@ def test_a_users_own_directory_is_never_replaced(tmp_path):
 
 
 def test_check_output_path_refuses_bad_targets(tmp_path, monkeypatch):
-    from lc_env._atomic import check_output_path
+    from planner.io import check_output_path
 
     (tmp_path / "afile").write_text("x")
     with pytest.raises(ValueError, match="--out .* is a file, not a directory"):

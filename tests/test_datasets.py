@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from lc_env.profiles import profile_limit
-from planner.datasets import DEFAULT_SIZES, baseline_grid, load_dataset, make_dataset
+from planner.datasets import DEFAULT_SIZES, Dataset, baseline_grid, make_dataset
 from planner.oracle import optimal_sx
 
 
@@ -61,7 +61,7 @@ def test_csv_round_trip(tmp_path):
     ds.to_csv(path)
     header = path.read_text().splitlines()[0]
     assert header.startswith("speed_mps,speed_kmh,sx_min,sx_max,sx_star,feasible")
-    back = load_dataset(path)
+    back = Dataset.from_csv(path)
     assert np.array_equal(back.X, ds.X) and np.array_equal(back.y, ds.y)
     assert np.array_equal(back.feasible, ds.feasible) and back.profile == "comfort"
 
@@ -70,14 +70,14 @@ def test_csv_refuses_bad_files(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("speed_mps,sx_min\n1,2\n")
     with pytest.raises(ValueError, match="missing column"):
-        load_dataset(bad)
+        Dataset.from_csv(bad)
     ds = make_dataset("comfort", n=5, seed=1)
     ds.to_csv(bad)
     text = bad.read_text().splitlines()
     text[2] = text[2].replace(text[2].split(",")[2], "nan", 1)
     bad.write_text("\n".join(text) + "\n")
     with pytest.raises(ValueError, match="sx_min"):
-        load_dataset(bad)
+        Dataset.from_csv(bad)
 
 
 @pytest.mark.parametrize(
@@ -121,10 +121,3 @@ def test_off_grid_scenarios_are_off_the_grid_seeded_and_exactly_n():
     assert on.tolist() == [True, True, True, False, False, True]
     with pytest.raises(ValueError, match="n must be"):
         datasets.off_grid_scenarios(0)
-
-
-def test_planner_targets_uses_the_shared_off_grid_sampler():
-    import benchmarks.planner_targets as targets
-    from planner.datasets import off_grid_scenarios
-
-    assert targets.off_grid_scenarios is off_grid_scenarios

@@ -9,9 +9,10 @@ from lc_env.gap_acceptance import (
     SurroundingVehicles,
     feasible_range,
 )
-from planner.highd import ExtractionConfig, _choose_range, read_highd, recording_files
-from planner.recordings import RecordsError
-from planner.synthetic_recordings import (
+from planner.personalization.highd import ExtractionConfig, read_highd, recording_files
+from planner.personalization.highd_extraction import choose_range
+from planner.personalization.recordings import RecordsError
+from planner.personalization.synthetic import (
     SyntheticLaneChange,
     SyntheticVehicle,
     write_highd_recording,
@@ -104,12 +105,12 @@ def test_range_choice_prefers_the_run_holding_the_observed_sx():
     cand = cfg.candidates()
     mask = ((cand >= 20) & (cand <= 60)) | ((cand >= 100) & (cand <= 200))
     fr = FeasibleRange(True, 100.0, 200.0, cand, mask)
-    assert _choose_range(150.0, fr, cfg, "widen") == (100.0, 200.0, "model")
-    assert _choose_range(40.2, fr, cfg, "widen") == (20.0, 60.0, "model-run")
-    assert _choose_range(80.0, fr, cfg, "widen") == (80.0, 200.0, "widened")
-    assert isinstance(_choose_range(80.0, fr, cfg, "reject"), str)
+    assert choose_range(150.0, fr, cfg, "widen") == (100.0, 200.0, "model")
+    assert choose_range(40.2, fr, cfg, "widen") == (20.0, 60.0, "model-run")
+    assert choose_range(80.0, fr, cfg, "widen") == (80.0, 200.0, "widened")
+    assert isinstance(choose_range(80.0, fr, cfg, "reject"), str)
     none = FeasibleRange(False, np.nan, np.nan, cand, np.zeros_like(mask))
-    assert "no feasible range" in _choose_range(80.0, none, cfg, "widen")
+    assert "no feasible range" in choose_range(80.0, none, cfg, "widen")
 
 
 def test_rejections_are_counted_with_reasons(tmp_path):

@@ -4,16 +4,20 @@ import numpy as np
 import pytest
 
 from lc_env.profiles import G
-from planner.artifacts import load, load_pretrained
+from planner.catalog import load, load_pretrained
 from planner.cli import main
 from planner.oracle import optimal_sx
-from planner.personalize import PersonalizeConfig, min_records, personalize_from_records
-from planner.synthetic_recordings import (
+from planner.personalization.synthetic import (
     SyntheticLaneChange,
     SyntheticVehicle,
     synthetic_driver,
     synthetic_scenarios,
     write_highd_recording,
+)
+from planner.personalization.workflow import (
+    PersonalizeConfig,
+    min_records,
+    personalize_from_records,
 )
 from planner.training import TrainConfig
 
@@ -161,7 +165,7 @@ def test_cli_skip_invalid_reports_rejections(driver_csv, tmp_path, capsys):
 def test_failed_run_leaves_the_earlier_result(personalized, monkeypatch, tmp_path):
     import shutil
 
-    import planner.personalize_report as rep
+    import planner.personalization.workflow as rep
 
     out = tmp_path / "kept"
     shutil.copytree(personalized.out_dir, out)

@@ -9,7 +9,7 @@ from planner_helpers import splits, tiny_gated, tiny_stage1
 
 import planner
 from lc_env.actions import action_to_sx
-from planner.artifacts import load, load_pretrained, register_pretrained
+from planner.catalog import load, load_pretrained, register_pretrained, unregister_pretrained
 
 
 def _random_inputs(n, seed=0):
@@ -223,11 +223,9 @@ def test_load_pretrained_names_and_extension_point(tmp_path):
         assert load_pretrained("test-tiny").name == "tiny-b1"
         assert "test-tiny" in planner.available_pretrained()
         with pytest.raises(ValueError, match="registered already"):
-            register_pretrained("test-tiny", "planner.artifacts:load_shipped")
+            register_pretrained("test-tiny", "planner.catalog:load_pretrained")
     finally:
-        from planner.artifacts import PRETRAINED
-
-        PRETRAINED.pop("test-tiny")
+        unregister_pretrained("test-tiny")
 
 
 def test_planning_from_an_artifact_imports_no_torch_or_sklearn(tmp_path):

@@ -6,15 +6,15 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import PowerTransformer
 
 from planner.datasets import make_dataset
-from planner.gate import (
+from planner.inference import LogisticGate, RobustScaler, YeoJohnson, gate_features
+from planner.training.gate import (
     MIN_GATE_RECORDS,
     GateConfig,
-    LogisticGate,
     fit_gate,
-    gate_features,
+    fit_logistic_gate,
     tau_grid,
 )
-from planner.scaling import RobustScaler, YeoJohnson
+from planner.training.scaling import fit_yeo_johnson
 
 
 def test_robust_scaler_is_eq13():
@@ -41,7 +41,7 @@ def test_yeo_johnson_matches_sklearn(case):
         y = make_dataset(case, n=400, seed=1).y  # real S_x* targets
     else:  # skewed, with negative values too
         y = rng.gamma(2.0, 40.0, size=400) - (30.0 if case == "shifted" else 0.0)
-    ours = YeoJohnson.fit(y)
+    ours = fit_yeo_johnson(y)
     pt = PowerTransformer(method="yeo-johnson", standardize=True).fit(y[:, None])
     assert ours.lambda_ == pytest.approx(pt.lambdas_[0], abs=1e-12)
     np.testing.assert_allclose(ours.transform(y), pt.transform(y[:, None])[:, 0], atol=1e-6)
@@ -103,7 +103,7 @@ def test_gate_numpy_equals_sklearn():
     rng = np.random.default_rng(3)
     u = np.column_stack([rng.uniform(5, 33, 400), rng.uniform(5, 245, 400)])
     z = (u[:, 0] / 33 + u[:, 1] / 245 + rng.normal(0, 0.3, 400)) > 1.0
-    gate = LogisticGate.fit(u, z, GateConfig())
+    gate = fit_logistic_gate(u, z, GateConfig())
     lr = LogisticRegression(max_iter=1000).fit((u - u.mean(0)) / u.std(0), z.astype(int))
     np.testing.assert_allclose(
         gate.probability(u), lr.predict_proba((u - u.mean(0)) / u.std(0))[:, 1], atol=1e-6

@@ -3,10 +3,9 @@ import pytest
 import torch
 from planner_helpers import BASELINE_SOURCE, TINY, splits, tiny_gated, tiny_stage1
 
-from planner.artifacts import load
+from planner.catalog import load
 from planner.datasets import Dataset
-from planner.model import DualHeadMLP
-from planner.scaling import YeoJohnson
+from planner.inference import YeoJohnson
 from planner.training import (
     MIN_TRAIN_RECORDS,
     DataSpec,
@@ -15,6 +14,7 @@ from planner.training import (
     train_models,
     train_single_head,
 )
+from planner.training.model import DualHeadMLP
 
 
 def test_small_data_training_converges():

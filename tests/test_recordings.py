@@ -1,8 +1,13 @@
 import numpy as np
 import pytest
 
-from planner.recordings import RecordsError, RecordSet, parse_timestamp, read_records
-from planner.synthetic_recordings import synthetic_driver
+from planner.personalization.recordings import (
+    RecordsError,
+    RecordSet,
+    parse_timestamp,
+    read_records,
+)
+from planner.personalization.synthetic import synthetic_driver
 
 GOOD = "speed_kmh,sx_min,sx_max,sx,driver,timestamp\n"
 

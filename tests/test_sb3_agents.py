@@ -14,21 +14,18 @@ import numpy as np
 import pytest
 
 import lc_env  # noqa: F401  (registers LaneChange-v0)
-from benchmarks.train_sb3 import Args, train
-from benchmarks.yardstick import yardstick_metrics, yardstick_scenarios
 from planner.cli import main
+from planner.evaluation.yardstick import yardstick_metrics, yardstick_scenarios
 
 pytest.importorskip("stable_baselines3")
 from stable_baselines3.common.evaluation import evaluate_policy  # noqa: E402
 from stable_baselines3.common.monitor import Monitor  # noqa: E402
 
-from planner.agents import (  # noqa: E402
-    ObservationAffine,
-    agent_metadata,
-    fold_vecnormalize,
-    load_agent,
-)
-from planner.artifacts import PRETRAINED_DIR, SHIPPED_AGENTS, load_pretrained  # noqa: E402
+from planner.agents.artifact import agent_metadata, load_agent  # noqa: E402
+from planner.agents.config import Args  # noqa: E402
+from planner.agents.policy import ObservationAffine, fold_vecnormalize  # noqa: E402
+from planner.agents.training import train  # noqa: E402
+from planner.catalog import PRETRAINED_DIR, SHIPPED_AGENTS, load_pretrained  # noqa: E402
 
 TINY = {
     "timesteps": 300,
@@ -152,7 +149,7 @@ def test_subprocess_vector_envs_train(vec_env):
 
 def test_gym_make_vec_async_adapter_steps():
 
-    from benchmarks.sb3_envs import GymnasiumVecEnv, make_gym_vec_env
+    from planner.agents.envs import GymnasiumVecEnv, make_gym_vec_env
 
     venv = make_gym_vec_env(2, {"traffic": "synthetic", "profile": "comfort"})
     try:
@@ -211,7 +208,7 @@ def test_shipped_agent_loads_and_predicts(name):
         ({"algo": "dqn"}, "algo must be one of"),
         ({"timesteps": 0}, "timesteps must be an integer >= 1"),
         ({"net_arch": ()}, "net_arch must be positive"),
-        ({"gamma": 1.5}, "gamma must be in [0, 1]"),
+        ({"gamma": 1.5}, "gamma must be a finite number >= 0 and <= 1"),
         ({"ent_coef": "lots"}, "ent_coef must be 'auto', 'auto_<number>' or a number"),
         ({"algo": "ppo", "n_steps": 10, "n_envs": 1, "batch_size": 64}, "divisible by"),
     ],
@@ -269,10 +266,10 @@ def test_rl_zoo_trains_with_tiny_budget(tmp_path, algo, conf):
     if conf is not None:
         assert list(tmp_path.rglob("vecnormalize.pkl"))
         run = next(tmp_path.rglob("LaneChange-v0.zip")).parent
-        argv = [str(run), "--algo", algo, "--profile", "comfort"]
-        from benchmarks.zoo_yardstick import main as zoo_yardstick
+        argv = ["--run", str(run), "--algo", algo, "--profile", "comfort"]
+        from scripts import load_script
 
-        assert zoo_yardstick(argv) == 0
+        assert load_script("zoo_yardstick").main(argv) == 0
 
 
 @pytest.mark.parametrize(
@@ -288,8 +285,6 @@ def test_rl_zoo_trains_with_tiny_budget(tmp_path, algo, conf):
     ],
 )
 def test_args_refuse_wrongly_typed_values(kw, needle):
-    from benchmarks.train_sb3 import Args
-
     with pytest.raises(ValueError, match=needle):
         Args(**kw)
     assert Args(ent_coef=0.1).ent_coef == "0.1"

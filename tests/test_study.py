@@ -4,9 +4,10 @@ import json
 import numpy as np
 import pytest
 
-from benchmarks.study import CSV_COLUMNS, StudyArgs, episode_seeds, run_study
 from lc_env.scenarios.synthetic import synthetic_scenarios_for_seeds
 from planner.cli import main
+from planner.evaluation.config import StudyArgs
+from planner.evaluation.study import CSV_COLUMNS, episode_seeds, run_study
 
 POLICIES = ("oracle-baseline", "oracle-comfort", "oracle-mobility", "benchmark-1",
             "planner-pcomf", "tests.study_helpers:ConstantPolicy@comfort")  # fmt: skip
@@ -113,7 +114,7 @@ def test_highway_run_small(tmp_path):
 
 
 def test_failed_run_keeps_previous_results(tmp_path, monkeypatch):
-    import benchmarks.study_figures as figures
+    import planner.evaluation.study as figures
 
     out = tmp_path / "keep"
     run_study(StudyArgs(episodes=5, policies=("oracle-baseline",), out=str(out), progress=False,
@@ -135,7 +136,7 @@ def test_failed_run_keeps_previous_results(tmp_path, monkeypatch):
 @pytest.mark.parametrize(
     "argv, needle",
     [
-        (["benchmark", "--episodes", "0"], "episodes must be >= 1"),
+        (["benchmark", "--episodes", "0"], "episodes must be an integer >= 1"),
         (["benchmark", "--policies", "nonsense"], "nonsense"),
         (["benchmark", "--policies", "os:path@sporty"], "profile must be one of"),
         (["benchmark", "--lane-width", "nan"], "lane_width"),

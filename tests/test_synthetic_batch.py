@@ -7,7 +7,7 @@ from scipy.stats import ks_2samp
 from lc_env.profiles import PROFILE_LIMITS
 from lc_env.scenarios.synthetic import SX_BOUNDS, sample_synthetic, sample_synthetic_batch
 from planner.oracle import optimal_sx_with_feasibility
-from planner.synthetic_recordings import synthetic_driver, synthetic_scenarios
+from planner.personalization.synthetic import synthetic_driver, synthetic_scenarios
 
 A_MOB = PROFILE_LIMITS["mobility"]
 

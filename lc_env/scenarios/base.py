@@ -7,12 +7,13 @@ from typing import Any
 
 import numpy as np
 
+from lc_env.constants import TRAFFIC_SOURCES
 from lc_env.gap_acceptance import SurroundingVehicles
 
 __all__ = ["SCENARIO_SOURCES", "Scenario"]
 
-SCENARIO_SOURCES = ("highway", "synthetic")
-"""Valid values of the environment's ``traffic`` keyword."""
+SCENARIO_SOURCES = TRAFFIC_SOURCES
+"""Valid values of the environment's ``traffic`` keyword (:data:`lc_env.constants.TRAFFIC_SOURCES`)."""
 
 
 @dataclass(frozen=True)

@@ -52,10 +52,11 @@ from highway_env.vehicle.graphics import VehicleGraphics
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark
 
-from lc_env._validation import as_float_array, require_positive
+from lc_env.constants import SPEED_RANGE_KMH, kmh_to_mps
 from lc_env.gap_acceptance import GapAcceptanceConfig, SurroundingVehicles, feasible_range
 from lc_env.scenarios.base import Scenario
 from lc_env.scenarios.synthetic import shortest_sx_per_speed
+from lc_env.validation import as_float_array, require_bool, require_int, require_positive
 
 __all__ = [
     "HighwayConfig",
@@ -96,7 +97,7 @@ class HighwayConfig:
     """
 
     lanes_count: int = 2
-    speed_range_kmh: tuple[float, float] = (20.0, 120.0)
+    speed_range_kmh: tuple[float, float] = SPEED_RANGE_KMH
     vehicles_ahead: tuple[int, int] = (1, 2)
     vehicles_behind: tuple[int, int] = (1, 2)
     time_gap_range: tuple[float, float] = (0.5, 3.0)
@@ -108,10 +109,8 @@ class HighwayConfig:
     require_reachable: bool = True
 
     def __post_init__(self) -> None:
-        if not isinstance(self.require_reachable, bool):
-            raise ValueError(f"require_reachable must be a bool, got {self.require_reachable!r}")
-        if int(self.lanes_count) != self.lanes_count or self.lanes_count < 2:
-            raise ValueError(f"lanes_count must be an integer >= 2, got {self.lanes_count!r}")
+        require_bool("require_reachable", self.require_reachable)
+        require_int("lanes_count", self.lanes_count, minimum=2)
         object.__setattr__(
             self, "speed_range_kmh", _pair("speed_range_kmh", self.speed_range_kmh, 1.0)
         )
@@ -127,7 +126,7 @@ class HighwayConfig:
         object.__setattr__(
             self, "speed_ratio_range", _pair("speed_ratio_range", self.speed_ratio_range, 0.05)
         )
-        if self.speed_range_kmh[1] / 3.6 * self.speed_ratio_range[1] > Vehicle.MAX_SPEED:
+        if kmh_to_mps(self.speed_range_kmh[1]) * self.speed_ratio_range[1] > Vehicle.MAX_SPEED:
             raise ValueError(
                 f"speed_range_kmh × speed_ratio_range exceeds highway-env's {Vehicle.MAX_SPEED} m/s"
             )
@@ -136,8 +135,7 @@ class HighwayConfig:
             raise ValueError(f"warmup_time must be >= 0, got {self.warmup_time!r}")
         require_positive("simulation_frequency", self.simulation_frequency)
         require_positive("ego_start", self.ego_start)
-        if int(self.max_resamples) < 1:
-            raise ValueError(f"max_resamples must be >= 1, got {self.max_resamples!r}")
+        require_int("max_resamples", self.max_resamples, minimum=1)
 
 
 class _AxisLane(StraightLane):
@@ -418,7 +416,7 @@ class HighwayScenarioSampler:
     def _attempt(self, rng: np.random.Generator):
         cfg, w = self.config, self.lane_width
         road = _FastRoad(network=self.network, np_random=rng)
-        v_lo, v_hi = (s / 3.6 for s in cfg.speed_range_kmh)
+        v_lo, v_hi = (kmh_to_mps(s) for s in cfg.speed_range_kmh)
         speed = float(rng.uniform(v_lo, v_hi))
         ego_lane = int(rng.integers(cfg.lanes_count))
         if ego_lane == 0:

@@ -21,10 +21,16 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from lc_env._validation import as_float_array, require_positive
+from lc_env.constants import (
+    DEFAULT_LANE_WIDTH,
+    MPS_PER_KMH,
+    SPEED_RANGE,
+    SPEED_RANGE_KMH,
+    SX_BOUNDS,
+)
 from lc_env.profiles import PROFILE_LIMITS
 from lc_env.scenarios.base import Scenario
-from lc_env.trajectory import DEFAULT_LANE_WIDTH
+from lc_env.validation import as_float_array, require_int, require_positive
 
 __all__ = [
     "SPEED_RANGE_KMH",
@@ -34,12 +40,6 @@ __all__ = [
     "sample_synthetic_batch",
     "synthetic_scenarios_for_seeds",
 ]
-
-SPEED_RANGE_KMH = (20.0, 120.0)
-"""Range of V_s, km/h."""
-
-SX_BOUNDS = (5.0, 250.0)
-"""Range of S_x,min and S_x,max, m."""
 
 _MOST_PERMISSIVE = max(PROFILE_LIMITS.values())
 _MAX_DRAWS = 10_000
@@ -58,7 +58,7 @@ def sample_synthetic(rng: np.random.Generator, lane_width: float = DEFAULT_LANE_
         lane_width: S_y, m (> 0), used by the "0.30 g reachable" acceptance test.
     """
     sy = float(require_positive("lane_width", lane_width))
-    lo_v, hi_v = SPEED_RANGE_KMH[0] / 3.6, SPEED_RANGE_KMH[1] / 3.6
+    lo_v, hi_v = SPEED_RANGE
     lo_s, hi_s = SX_BOUNDS
     k = shortest_sx_per_speed(sy)
     for attempt in range(_MAX_DRAWS):
@@ -92,8 +92,7 @@ def sample_synthetic_batch(
         lane_width: S_y, m (> 0).
         speed_range_kmh: (low, high) band of V_s, km/h, 0 < low <= high.
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be an integer >= 1, got {n!r}")
+    n = require_int("n", n, minimum=1)
     sy = float(require_positive("lane_width", lane_width))
     band = as_float_array("speed_range_kmh", speed_range_kmh)
     if band.shape != (2,) or not 0 < band[0] <= band[1]:
@@ -106,7 +105,7 @@ def sample_synthetic_batch(
     parts, have = [], 0
     for _ in range(_MAX_DRAWS):
         m = 2 * (int(n) - have) + 16  # ~70 % of draws are kept at 3.5 m; rarely a second round
-        speed = rng.uniform(lo_v, hi_v, m) * (1.0 / 3.6)
+        speed = rng.uniform(lo_v, hi_v, m) * MPS_PER_KMH
         pair = np.sort(rng.uniform(SX_BOUNDS[0], SX_BOUNDS[1], (m, 2)), axis=1)
         ok = (pair[:, 0] < pair[:, 1]) & (speed * k <= pair[:, 1])
         parts.append(np.column_stack([speed, pair])[ok])

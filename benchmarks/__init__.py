@@ -1,1 +1,0 @@
-"""Benchmarks and studies; each module is runnable with ``python -m benchmarks.<name>``."""

@@ -1,0 +1,152 @@
+"""Input checks shared by every public function of ``lc_env`` and ``planner``.
+
+Each check raises ``ValueError`` naming the argument and the offending value, so a user's
+mistake never surfaces as a NaN, a bare ``assert`` or a traceback from deep inside numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+import numpy as np
+
+__all__ = [
+    "as_float_array",
+    "as_float_vector",
+    "require_positive",
+    "require_ordered_range",
+    "require_int",
+    "require_float",
+    "require_choice",
+    "require_bool",
+]
+
+
+def _first_bad(arr: np.ndarray, bad: np.ndarray) -> str:
+    idx = np.argwhere(bad)[0]
+    value = (arr[tuple(idx)] if arr.ndim else arr[()]).item()
+    where = "" if arr.ndim == 0 else f" at index {tuple(int(i) for i in idx)}"
+    return f"{value!r}{where}"
+
+
+def as_float_array(name: str, value: object) -> np.ndarray:
+    """Return ``value`` as a float64 array, refusing non-numeric, NaN and inf entries."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric, got {value!r}") from None
+    finite = np.isfinite(arr)
+    if not finite.all():
+        raise ValueError(f"{name} must be finite, got {_first_bad(arr, ~finite)}")
+    return arr
+
+
+def as_float_vector(name: str, value: object, n: int | None = None) -> np.ndarray:
+    """:func:`as_float_array`, refusing anything but a 1-D array (of length ``n`` if given)."""
+    arr = as_float_array(name, value)
+    if arr.ndim != 1 or (n is not None and arr.shape != (n,)):
+        want = f"({n},)" if n is not None else "1-D"
+        raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+    return arr
+
+
+def require_positive(name: str, value: object) -> np.ndarray:
+    """Finite and strictly positive."""
+    arr = as_float_array(name, value)
+    bad = arr <= 0
+    if bad.any():
+        raise ValueError(f"{name} must be > 0, got {_first_bad(arr, bad)}")
+    return arr
+
+
+def require_ordered_range(
+    lo_name: str, lo: object, hi_name: str, hi: object
+) -> tuple[np.ndarray, np.ndarray]:
+    """Finite ``lo < hi`` elementwise (after broadcasting)."""
+    lo_arr = as_float_array(lo_name, lo)
+    hi_arr = as_float_array(hi_name, hi)
+    try:
+        lo_b, hi_b = np.broadcast_arrays(lo_arr, hi_arr)
+    except ValueError:
+        raise ValueError(
+            f"{lo_name} and {hi_name} have incompatible shapes {lo_arr.shape} and {hi_arr.shape}"
+        ) from None
+    bad = lo_b >= hi_b
+    if bad.any():
+        idx = np.argwhere(bad)[0]
+        at = "" if lo_b.ndim == 0 else f" at index {tuple(int(i) for i in idx)}"
+        raise ValueError(
+            f"{lo_name} must be < {hi_name}, got {lo_name}={lo_b[tuple(idx)].item()!r}, "
+            f"{hi_name}={hi_b[tuple(idx)].item()!r}{at}"
+        )
+    return lo_arr, hi_arr
+
+
+def require_int(
+    name: str, value: object, minimum: int | None = None, maximum: int | None = None
+) -> int:
+    """A whole number (Python or numpy integer; ``bool`` is refused) in [minimum, maximum].
+
+    Returns it as a Python ``int``. The message says what was expected, e.g.
+    ``"n must be an integer >= 1, got 0"``.
+    """
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    ok = ok and (minimum is None or value >= minimum) and (maximum is None or value <= maximum)
+    if not ok:
+        if minimum is not None and maximum is not None:
+            want = f"an integer in [{minimum}, {maximum}]"
+        elif minimum is not None:
+            want = f"an integer >= {minimum}"
+        elif maximum is not None:
+            want = f"an integer <= {maximum}"
+        else:
+            want = "an integer"
+        raise ValueError(f"{name} must be {want}, got {value!r}")
+    return int(value)
+
+
+def require_float(
+    name: str,
+    value: object,
+    minimum: float | None = None,
+    maximum: float | None = None,
+    *,
+    strict: bool = False,
+) -> float:
+    """A finite real number (Python or numpy; ``bool`` and strings are refused) with
+    ``minimum <= value <= maximum`` (``<`` at the minimum when ``strict``). Returns a float.
+
+    The message says what was expected, e.g. ``"lr_head must be a finite number > 0, got 0.0"``.
+    """
+    number = isinstance(value, (int, float, np.integer, np.floating))
+    number = number and not isinstance(value, (bool, np.bool_))
+    ok = number and math.isfinite(value)
+    if ok and minimum is not None:
+        ok = value > minimum if strict else value >= minimum
+    if ok and maximum is not None:
+        ok = value <= maximum
+    if not ok:
+        bounds = []
+        if minimum is not None:
+            bounds.append(f"{'>' if strict else '>='} {minimum:g}")
+        if maximum is not None:
+            bounds.append(f"<= {maximum:g}")
+        want = "a finite number" + (" " + " and ".join(bounds) if bounds else "")
+        raise ValueError(f"{name} must be {want}, got {value!r}")
+    return float(value)
+
+
+def require_choice(name: str, value: object, valid: Iterable[str]) -> str:
+    """One of the strings ``valid``; the message lists them."""
+    valid = tuple(valid)
+    if not isinstance(value, str) or value not in valid:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, valid))}, got {value!r}")
+    return value
+
+
+def require_bool(name: str, value: object) -> bool:
+    """A Python or numpy bool (``0``/``1`` and strings are refused: they hide typos)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)

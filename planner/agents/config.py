@@ -1,0 +1,162 @@
+"""What an agent training run depends on: the typed ``Args`` of ``lc-planner train-agent``.
+
+No torch or Stable-Baselines3 here, so the command line (whose flags are generated from
+:class:`Args`) builds its help without loading them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from lc_env.constants import DEFAULT_LANE_WIDTH, TRAFFIC_SOURCES
+from lc_env.profiles import PROFILES, profile_limit
+from lc_env.validation import require_choice, require_float, require_int
+from planner.arguments import arg
+
+__all__ = ["ALGORITHMS", "VEC_ENVS", "OBS_NORMS", "DEFAULT_TIMESTEPS", "Args"]
+
+ALGORITHMS = ("sac", "td3", "ppo")
+"""Algorithms the training command supports (Stable-Baselines3 class names, lower case)."""
+
+VEC_ENVS = ("dummy", "subproc", "gym-async")
+"""Vectorisation back ends (:func:`planner.agents.envs.make_training_env`)."""
+
+OBS_NORMS = ("bounds", "vecnormalize", "none")
+DEFAULT_TIMESTEPS = 50_000
+"""Training budget of the shipped agents, chosen by measurement (docs/rl.md)."""
+
+
+@dataclass(frozen=True)
+class Args:
+    """Everything a training run depends on; validated on construction.
+
+    Attributes:
+        profile: ``baseline`` | ``comfort`` | ``mobility``: the reward's limit.
+        traffic: scenario source of the training environments (``synthetic`` | ``highway``).
+        algo: ``sac`` | ``td3`` | ``ppo``.
+        timesteps: environment steps (= episodes = lane changes) to train for.
+        seed: seeds the networks, the exploration and the training environments.
+        n_envs: parallel training environments.
+        vec_env: ``dummy`` | ``subproc`` (SB3) | ``gym-async`` (``gym.make_vec``).
+        obs_norm: ``bounds`` (fixed map of the observation bounds onto [-1, 1], in the policy),
+            ``vecnormalize`` (SB3's running mean/std, folded into the policy afterwards) or
+            ``none`` (raw SI observations).
+        norm_reward: also normalise rewards with ``VecNormalize``.
+        net_arch: hidden layer widths of actor and critic.
+        learning_rate, batch_size, gamma: as in SB3.
+        buffer_size, learning_starts, train_freq, gradient_steps: off-policy (SAC, TD3).
+        action_noise: TD3's Gaussian exploration noise (std, in action units).
+        n_steps, n_epochs: PPO's rollout length per environment and epochs per update.
+        ent_coef: SAC's entropy coefficient (``"auto"`` or a number) / PPO's (a number).
+        eval_freq: environment steps between evaluations; eval_episodes: scenarios per one.
+        lane_width: S_y, m.
+        tensorboard: TensorBoard log directory (None: no TensorBoard).
+        out: artifact directory written at the end (None: nothing written).
+        progress: show SB3's progress bar (tqdm + rich).
+        threads: torch CPU threads.
+        verbose: SB3 verbosity (0, 1, 2).
+    """
+
+    profile: str = arg("comfort", "driver profile", choices=PROFILES)
+    traffic: str = arg("synthetic", "scenario source", choices=TRAFFIC_SOURCES)
+    algo: str = arg("td3", "algorithm", choices=ALGORITHMS)
+    timesteps: int = arg(DEFAULT_TIMESTEPS, "environment steps")
+    seed: int = arg(0, "seed")
+    n_envs: int = arg(4, "parallel environments")
+    vec_env: str = arg("dummy", "vectorisation", choices=VEC_ENVS)
+    obs_norm: str = arg("bounds", "observation normalisation", choices=OBS_NORMS)
+    norm_reward: bool = arg(False, "normalise rewards with VecNormalize")
+    net_arch: tuple[int, ...] = arg((64, 64), "hidden widths")
+    learning_rate: float = arg(1e-3, "")
+    batch_size: int = arg(256, "")
+    gamma: float = arg(0.0, "discount; no effect on one-step episodes")
+    buffer_size: int = arg(100_000, "SAC/TD3 replay buffer")
+    learning_starts: int = arg(1_000, "SAC/TD3")
+    train_freq: int = arg(1, "SAC/TD3")
+    gradient_steps: int = arg(1, "SAC/TD3")
+    action_noise: float = arg(0.1, "TD3 noise std")
+    n_steps: int = arg(256, "PPO rollout per env")
+    n_epochs: int = arg(10, "PPO epochs")
+    ent_coef: str = arg("auto", "SAC 'auto' or number; PPO number")
+    eval_freq: int = arg(2_500, "steps between evaluations")
+    eval_episodes: int = arg(500, "scenarios per evaluation")
+    lane_width: float = arg(DEFAULT_LANE_WIDTH, "S_y, m")
+    tensorboard: str | None = arg(
+        None, "TensorBoard log directory (needs the tensorboard extra)", metavar="DIR"
+    )
+    out: str | None = arg(None, "artifact directory to write", metavar="PATH")
+    progress: bool = arg(True, "no progress bar")
+    threads: int = arg(1, "torch threads")
+    verbose: int = arg(0, "SB3 verbosity")
+
+    def __post_init__(self) -> None:
+        require_choice("profile", self.profile, PROFILES)
+        require_choice("traffic", self.traffic, TRAFFIC_SOURCES)
+        require_choice("algo", self.algo, ALGORITHMS)
+        require_choice("vec_env", self.vec_env, VEC_ENVS)
+        require_choice("obs_norm", self.obs_norm, OBS_NORMS)
+        for name in ("timesteps", "n_envs", "batch_size", "buffer_size", "train_freq"):
+            require_int(name, getattr(self, name), minimum=1)
+        for name in ("n_steps", "n_epochs", "eval_freq", "eval_episodes", "threads"):
+            require_int(name, getattr(self, name), minimum=1)
+        for name in ("learning_starts", "seed", "verbose"):
+            require_int(name, getattr(self, name), minimum=0)
+        if require_int("gradient_steps", self.gradient_steps) == 0:
+            raise ValueError(
+                "gradient_steps must be a non-zero integer (-1: as many as steps collected), got 0"
+            )
+        self._check_net_arch()
+        require_float("learning_rate", self.learning_rate, 0.0, strict=True)
+        require_float("lane_width", self.lane_width, 0.0, strict=True)
+        require_float("gamma", self.gamma, 0.0, 1.0)
+        require_float("action_noise", self.action_noise, 0.0)
+        object.__setattr__(self, "ent_coef", self._checked_ent_coef())
+        if self.algo == "ppo" and (self.n_steps * self.n_envs) % self.batch_size:
+            raise ValueError(
+                f"PPO needs n_steps * n_envs ({self.n_steps * self.n_envs}) divisible by "
+                f"batch_size ({self.batch_size})"
+            )
+        if self.algo != "ppo" and self.learning_starts >= self.timesteps:
+            raise ValueError(
+                f"learning_starts ({self.learning_starts}) must be < timesteps ({self.timesteps})"
+            )
+
+    def _check_net_arch(self) -> None:
+        if isinstance(self.net_arch, (str, bytes)) or not hasattr(self.net_arch, "__iter__"):
+            raise ValueError(f"net_arch must be a sequence of layer widths, got {self.net_arch!r}")
+        arch = tuple(self.net_arch)
+        if not arch:
+            raise ValueError(f"net_arch must be positive layer widths, got {self.net_arch!r}")
+        for i, width in enumerate(arch):
+            require_int(f"net_arch[{i}]", width, minimum=1)
+        object.__setattr__(self, "net_arch", arch)
+
+    def _checked_ent_coef(self) -> str:
+        """``ent_coef`` as the one type downstream code sees: a string SB3 understands
+        (``"auto"``, ``"auto_<initial value>"`` for SAC, or a number)."""
+        text = str(self.ent_coef) if not isinstance(self.ent_coef, bool) else "bool"
+        if text == "auto":
+            return text
+        is_auto = text.startswith("auto_")
+        if is_auto and self.algo != "sac":
+            raise ValueError(f"ent_coef 'auto_<value>' is for SAC only, got {self.ent_coef!r}")
+        try:
+            coef = float(text[len("auto_") :] if is_auto else text)
+        except ValueError:
+            raise ValueError(
+                f"ent_coef must be 'auto', 'auto_<number>' or a number, got {self.ent_coef!r}"
+            ) from None
+        if not (math.isfinite(coef) and coef >= 0):
+            raise ValueError(f"ent_coef must be >= 0, got {self.ent_coef!r}")
+        return text
+
+    @property
+    def a_lim(self) -> float:
+        """The profile's peak lateral-acceleration limit, m/s²."""
+        return profile_limit(self.profile)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**dataclasses.asdict(self), "net_arch": list(self.net_arch)}

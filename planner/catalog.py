@@ -1,0 +1,248 @@
+"""Every name a user can load, what it is, and how it is loaded: one table for the package.
+
+:data:`SHIPPED` lists the models shipped in ``planner/pretrained/<name>/`` with their kind
+(``gated``, ``single`` or ``sb3``), the profile each serves (its reward and regret are measured
+against that profile's limit) and the command that reproduces it. :func:`load_pretrained` and
+:func:`load` are the two loaders; both return a :class:`Policy`.
+
+Artifacts are read by their format: a directory with ``planner.json`` is an MLP planner
+(:func:`planner.inference.load_planner`, numpy only); one with ``agent.json`` is a
+Stable-Baselines3 agent, whose loader (:mod:`planner.agents`) imports torch and SB3 only when
+such an agent is loaded. :func:`register_pretrained` adds names of your own.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from lc_env.profiles import PROFILES
+from planner.inference import GatedPlanner, SingleHeadPlanner, load_planner
+
+__all__ = [
+    "KINDS",
+    "PRETRAINED_DIR",
+    "Policy",
+    "CatalogEntry",
+    "SHIPPED",
+    "SHIPPED_PLANNERS",
+    "SHIPPED_AGENTS",
+    "entry",
+    "shipped_names",
+    "available_pretrained",
+    "register_pretrained",
+    "unregister_pretrained",
+    "load_pretrained",
+    "load",
+    "resolve_planner",
+]
+
+PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
+"""Where the shipped models live (package data ``planner/pretrained/<name>/``)."""
+
+KINDS = ("gated", "single", "sb3")
+"""Kinds of shipped model: the paper's dual-head gated planner, a single-head MLP planner
+(Benchmarks 1–3), and a Stable-Baselines3 agent."""
+
+_AGENT_LOADER = "planner.agents.artifact:load_agent"
+"""Imported only when an agent is loaded (it imports torch and Stable-Baselines3)."""
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """What every loaded model offers: S_x for scenarios, and SB3's ``predict``.
+
+    ``plan`` and ``plan_batch`` take SI inputs ([speed m/s, sx_min m, sx_max m]) and return S_x
+    in metres inside [sx_min, sx_max]; ``predict`` takes ``LaneChange-v0`` observations and
+    returns actions in [-1, 1] (SB3's protocol, deterministic by default).
+    """
+
+    @property
+    def name(self) -> str: ...
+
+    def plan(self, speed: float, sx_min: float, sx_max: float) -> float: ...
+
+    def plan_batch(self, X: Any) -> np.ndarray: ...
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]: ...
+
+
+@dataclass(frozen=True)
+class CatalogEntry:
+    """One shipped model.
+
+    Attributes:
+        name: the name :func:`load_pretrained` takes (also its directory and its policy name in
+            the comparison study).
+        kind: one of :data:`KINDS`.
+        profile: the profile it serves (``baseline``, ``comfort`` or ``mobility``).
+        reproduce: the command that retrains it.
+        description: one line for listings.
+    """
+
+    name: str
+    kind: str
+    profile: str
+    reproduce: str
+    description: str
+
+    @property
+    def path(self) -> Path:
+        """Its directory under :data:`PRETRAINED_DIR`."""
+        return PRETRAINED_DIR / self.name
+
+
+_TRAIN = "lc-planner train --out planner/pretrained"
+
+
+def _agent(profile: str) -> CatalogEntry:
+    return CatalogEntry(
+        f"sb3-{profile}",
+        "sb3",
+        profile,
+        f"lc-planner train-agent --profile {profile} --out planner/pretrained/sb3-{profile}",
+        f"Stable-Baselines3 TD3 agent trained for the {profile} profile",
+    )
+
+
+SHIPPED = MappingProxyType(
+    {
+        e.name: e
+        for e in (
+            CatalogEntry("planner-pcomf", "gated", "comfort", _TRAIN, "the paper's Planner-Pcomf"),
+            CatalogEntry("planner-pmobi", "gated", "mobility", _TRAIN, "the paper's Planner-Pmobi"),
+            CatalogEntry(
+                "benchmark-1", "single", "baseline", _TRAIN, "MLP on the baseline grid (= stage 1)"
+            ),
+            CatalogEntry("benchmark-2", "single", "comfort", _TRAIN, "MLP on the comfort data"),
+            CatalogEntry("benchmark-3", "single", "mobility", _TRAIN, "MLP on the mobility data"),
+            *(_agent(p) for p in PROFILES),
+        )
+    }
+)
+"""Name → :class:`CatalogEntry` of every shipped model, planners in training order first."""
+
+SHIPPED_PLANNERS = tuple(n for n, e in SHIPPED.items() if e.kind != "sb3")
+"""The MLP planners ``lc-planner train`` ships, in training order."""
+
+SHIPPED_AGENTS = tuple(n for n, e in SHIPPED.items() if e.kind == "sb3")
+"""The Stable-Baselines3 agents ``lc-planner train-agent`` ships."""
+
+Loader = Callable[[str], Any]
+
+_REGISTERED: dict[str, str | Loader] = {}
+"""Names added with :func:`register_pretrained`: name → callable(name) or "module:function"."""
+
+
+def entry(name: str) -> CatalogEntry:
+    """The shipped model ``name``; ``ValueError`` listing the shipped names otherwise."""
+    if not isinstance(name, str) or name not in SHIPPED:
+        raise ValueError(f"unknown shipped model {name!r}; shipped: {', '.join(SHIPPED)}")
+    return SHIPPED[name]
+
+
+def shipped_names(kind: str | None = None) -> tuple[str, ...]:
+    """Shipped names, all of them or those of one ``kind``."""
+    return tuple(n for n, e in SHIPPED.items() if kind is None or e.kind == kind)
+
+
+def available_pretrained() -> list[str]:
+    """Names :func:`load_pretrained` accepts: the shipped models, then registered ones."""
+    return [*SHIPPED, *(n for n in _REGISTERED if n not in SHIPPED)]
+
+
+def register_pretrained(name: str, loader: str | Loader, *, replace: bool = False) -> None:
+    """Make ``load_pretrained(name)`` call ``loader(name)`` (a callable, or a
+    ``"module:function"`` string imported on first use)."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name must be a non-empty string, got {name!r}")
+    if not (callable(loader) or (isinstance(loader, str) and ":" in loader)):
+        raise ValueError(f"loader must be callable or 'module:function', got {loader!r}")
+    if (name in _REGISTERED or name in SHIPPED) and not replace:
+        raise ValueError(f"pretrained name {name!r} is registered already (pass replace=True)")
+    _REGISTERED[name] = loader
+
+
+def unregister_pretrained(name: str) -> None:
+    """Forget a name added with :func:`register_pretrained` (shipped names stay)."""
+    _REGISTERED.pop(name, None)
+
+
+def _import(spec: str) -> Any:
+    module, _, attr = spec.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def load_pretrained(name: str) -> Policy:
+    """Load a shipped (or registered) model by name; see :data:`SHIPPED`."""
+    loader = _REGISTERED.get(name) if isinstance(name, str) else None
+    if loader is not None:
+        return (_import(loader) if isinstance(loader, str) else loader)(name)
+    if not isinstance(name, str) or name not in SHIPPED:
+        raise ValueError(
+            f"unknown pretrained model {name!r}; available: {', '.join(available_pretrained())}"
+        )
+    e = SHIPPED[name]
+    if not e.path.is_dir():
+        raise ValueError(
+            f"pretrained model {name!r} is not installed at {str(e.path)!r}; reproduce it with "
+            f"`{e.reproduce}`"
+        )
+    return load(e.path)
+
+
+def load(path: str | os.PathLike[str]) -> Policy:
+    """Load the artifact at ``path``: a directory written by ``planner.save`` / ``lc-planner
+    train`` (``planner.json``) or by ``lc-planner train-agent`` (``agent.json``), or a file in
+    such a directory."""
+    p = Path(path)
+    if p.is_file():
+        p = p.parent
+    if not p.exists():
+        raise ValueError(f"path: no planner artifact at {str(p)!r}")
+    if (p / "planner.json").is_file():
+        return load_planner(p)
+    if (p / "agent.json").is_file():
+        return _import(_AGENT_LOADER)(p)
+    raise ValueError(
+        f"{str(p)!r} is not a planner artifact: planner.json is missing (nor is it an agent: "
+        "agent.json is missing)"
+    )
+
+
+def resolve_planner(spec: Any, what: str = "base") -> GatedPlanner | SingleHeadPlanner:
+    """An MLP planner from a planner object, a shipped or registered name, or a directory.
+
+    Raises ``ValueError`` naming ``what`` when ``spec`` is none of these, or is an SB3 agent.
+    """
+    if isinstance(spec, (GatedPlanner, SingleHeadPlanner)):
+        return spec
+    if not isinstance(spec, (str, os.PathLike)):
+        raise ValueError(
+            f"{what} must be a planner name, a path or a planner, got {type(spec).__name__}"
+        )
+    if isinstance(spec, str) and spec in available_pretrained():
+        model = load_pretrained(spec)
+    elif Path(spec).exists():
+        model = load(spec)
+    else:
+        raise ValueError(
+            f"{what}: {str(spec)!r} is neither a shipped planner "
+            f"({', '.join(available_pretrained())}) nor a planner directory"
+        )
+    if not isinstance(model, (GatedPlanner, SingleHeadPlanner)):
+        raise ValueError(f"{what}: {str(spec)!r} is not an MLP planner")
+    return model

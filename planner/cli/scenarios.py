@@ -1,0 +1,57 @@
+"""``lc-planner scenarios``: sample LaneChange-v0 scenarios, summarise and plot their distribution."""
+
+from __future__ import annotations
+
+import argparse
+
+from lc_env.constants import DEFAULT_LANE_WIDTH, TRAFFIC_SOURCES
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "scenarios",
+        help="sample LaneChange-v0 scenarios and plot the (V_s, S_x,min, S_x,max) distribution",
+        description=(
+            "Draw scenarios exactly as LaneChange-v0's reset(seed=SEED+i) does, print summary "
+            "statistics, and optionally write them as CSV and/or plot their distribution (one "
+            "column per traffic source)."
+        ),
+    )
+    p.add_argument("--traffic", nargs="+", default=["highway"], choices=TRAFFIC_SOURCES)
+    p.add_argument(
+        "--n", type=int, default=2000, help="scenarios per source (default: %(default)s)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="first reset seed (default: %(default)s)")
+    p.add_argument(
+        "--lane-width", type=float, default=DEFAULT_LANE_WIDTH, help="S_y, m (default: %(default)s)"
+    )
+    p.add_argument("--out", default=None, help="CSV file for the scenarios")
+    p.add_argument("--plot", default=None, help="PNG file for the distribution figure")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from lc_env.validation import require_positive
+    from planner.evaluation.scenarios import sample_scenarios, summary_lines, write_csv
+    from planner.io import check_output_path
+    from planner.plotting import plot_scenarios
+
+    if args.n < 1:
+        raise ValueError(f"--n must be >= 1, got {args.n}")
+    require_positive("--lane-width", args.lane_width)
+    if args.plot is not None and not str(args.plot).lower().endswith(".png"):
+        raise ValueError(f"--plot must name a .png file, got {args.plot!r}")
+    for flag, path in (("--out", args.out), ("--plot", args.plot)):
+        if path is not None:
+            check_output_path(flag, path, "file")
+    sets = {}
+    for traffic in dict.fromkeys(args.traffic):
+        sets[traffic] = sample_scenarios(traffic, args.n, args.seed, args.lane_width)
+        print("\n".join(summary_lines(traffic, sets[traffic])))
+    if args.out is not None:
+        write_csv(sets, args.out)
+        print(f"scenarios -> {args.out}")
+    if args.plot is not None:
+        plot_scenarios(sets, args.plot)
+        print(f"figure -> {args.plot}")
+    return 0

@@ -1,0 +1,119 @@
+"""``lc-planner train``: train the shipped planners and benchmarks (paper §III.C–D, §IV.A–C).
+
+``lc-planner train --out planner/pretrained`` retrains the shipped models (fixed seeds, one
+torch thread; docs/planner.md says what is and is not reproduced bit for bit). Each model
+directory is written atomically, after all requested models have trained.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+DEFAULT_OUT = "models"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from planner.catalog import SHIPPED_PLANNERS as MODEL_NAMES
+
+    p = sub.add_parser(
+        "train",
+        help="train the dual-head gated planners and Benchmarks 1-3",
+        description=(
+            "Train planner-pcomf, planner-pmobi and benchmark-1..3 (or some of them) at the "
+            "paper's settings, print RMSE/MAE per head, tau, epochs and wall time, and write each "
+            "model to OUT/<name>/. Stage 1 (backbone + B head on the baseline grid) is trained "
+            "once and is Benchmark 1; both planners personalise it."
+        ),
+    )
+    p.add_argument(
+        "--models",
+        nargs="+",
+        default=list(MODEL_NAMES),
+        choices=MODEL_NAMES,
+        metavar="NAME",
+        help=f"models to train (default: all): {', '.join(MODEL_NAMES)}",
+    )
+    p.add_argument("--out", default=DEFAULT_OUT, help="output directory (default: %(default)s)")
+    p.add_argument("--figures", default=None, help="directory for the Fig. 3 analogue PNGs")
+    p.add_argument("--seed", type=int, default=0, help="network/batch seed (default: 0)")
+    p.add_argument("--data-seed", type=int, default=0, help="LHS dataset seed (default: 0)")
+    p.add_argument("--split-seed", type=int, default=0, help="80/10/10 split seed (default: 0)")
+    p.add_argument("--n-comfort", type=int, default=None, help="comfort rows (default: 5000)")
+    p.add_argument("--n-mobility", type=int, default=None, help="mobility rows (default: 5000)")
+    p.add_argument(
+        "--n-baseline", type=int, default=None, help="baseline grid subset (default: all 25725)"
+    )
+    p.add_argument("--max-epochs", type=int, default=None, help="epoch cap (default: 600)")
+    p.add_argument("--patience", type=int, default=None, help="early stopping (default: 100)")
+    p.add_argument(
+        "--p-hidden",
+        type=int,
+        default=0,
+        help="P head hidden width; 0 = the paper's linear P head (default: 0)",
+    )
+    p.add_argument("--huber-delta", type=float, default=None, help="Huber delta (default: 1.0)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default: 1)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from planner.io import check_output_path
+    from planner.plotting import plot_training
+    from planner.training import DataSpec, TrainConfig, train_models
+    from planner.training.summary import summary_rows, table
+
+    kw = {"p_hidden": args.p_hidden, "num_threads": args.threads}
+    if args.max_epochs is not None:
+        kw["max_epochs"] = args.max_epochs
+    if args.patience is not None:
+        kw["patience"] = args.patience
+    if args.huber_delta is not None:
+        kw["huber_delta"] = args.huber_delta
+    config = TrainConfig(**kw)
+    data = DataSpec(
+        n_baseline=args.n_baseline,
+        n_comfort=args.n_comfort,
+        n_mobility=args.n_mobility,
+        data_seed=args.data_seed,
+        split_seed=args.split_seed,
+    )
+    # Every output is checked before the minutes of training, not after.
+    out = Path(args.out)
+    for name in args.models:
+        check_output_path("--out", out / name, "dir")
+    if args.figures is not None:
+        check_output_path("--figures", Path(args.figures) / "fig3.png", "file")
+    start = time.perf_counter()
+    models = train_models(
+        args.models, config=config, data=data, seed=args.seed, progress=not args.no_progress
+    )
+    wall = time.perf_counter() - start
+    for name, planner in models.items():
+        planner.metadata["reproduce"] = _reproduce_command(args, name)
+        planner.save(out / name)
+    print(table(summary_rows(models)))
+    print(f"trained {len(models)} model(s) in {wall:.1f} s wall time -> {out}/")
+    if args.figures is not None:
+        for name, planner in models.items():
+            if planner.kind == "gated":
+                personal = planner.metadata["source"]["profile"]
+                path = Path(args.figures) / f"fig3-{name}.png"
+                plot_training(planner, data.splits("baseline")[1], data.splits(personal)[1], path)
+                print(f"figure -> {path}")
+    return 0
+
+
+def _reproduce_command(args: argparse.Namespace, name: str) -> str:
+    parts = ["lc-planner", "train", "--models", name, "--seed", str(args.seed)]
+    parts += ["--data-seed", str(args.data_seed), "--split-seed", str(args.split_seed)]
+    if args.p_hidden:
+        parts += ["--p-hidden", str(args.p_hidden)]
+    for flag in ("max_epochs", "patience", "huber_delta", "n_comfort", "n_mobility", "n_baseline"):
+        v = getattr(args, flag)
+        if v is not None:
+            parts += [f"--{flag.replace('_', '-')}", str(v)]
+    return " ".join(parts)

@@ -1,1 +1,0 @@
-"""Subcommands of ``lc-planner``; each module exposes ``register(subparsers)``."""

@@ -1,0 +1,160 @@
+"""Policies of the comparison study: oracles, the shipped planners, SB3 agents, any ``predict()``.
+
+Every policy answers a whole batch of scenarios at once (:meth:`Policy.choose`), so the study
+can batch predictions without changing results: each policy is a pure function of the
+observation.
+
+Policy names (DESIGN.md): ``oracle-baseline``, ``oracle-comfort``, ``oracle-mobility`` and
+every shipped model of :data:`planner.catalog.SHIPPED` (``benchmark-1..3``, ``planner-pcomf``,
+``planner-pmobi``, ``sb3-<profile>``), each scored against the profile it serves
+(:func:`own_profile`). Anything else of the form ``module:attribute[@profile]`` is imported: the
+attribute is an object with SB3's ``predict(observation, state=None, episode_start=None,
+deterministic=True)``, or a class or zero-argument factory returning one; ``@profile`` names the
+profile its regret is measured against (default ``baseline``).
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lc_env.actions import action_to_sx
+from lc_env.profiles import PROFILES, profile_limit
+from planner.catalog import SHIPPED, load_pretrained
+from planner.evaluation.config import DEFAULT_POLICIES, ORACLES, own_profile
+from planner.oracle import optimal_sx
+
+__all__ = [
+    "Choice",
+    "Policy",
+    "OraclePolicy",
+    "PlannerPolicy",
+    "PredictPolicy",
+    "ORACLES",
+    "DEFAULT_POLICIES",
+    "own_profile",
+    "make_policy",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class Choice:
+    """A policy's answers for N scenarios, arrays of shape (N,).
+
+    Attributes:
+        sx: planned S_x inside [sx_min, sx_max], m.
+        head: the head used ("B", "P", "single", or "" when not applicable).
+        clamped: whether the raw output lay outside the range and was clamped (or clipped).
+    """
+
+    sx: np.ndarray
+    head: np.ndarray
+    clamped: np.ndarray
+
+
+class Policy:
+    """A named policy serving one profile; :meth:`choose` maps scenarios (N, 3) to a Choice."""
+
+    name: str
+    profile: str
+
+    def choose(self, X: np.ndarray) -> Choice:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+class OraclePolicy(Policy):
+    """The profile's closed-form S_x* (DESIGN.md)."""
+
+    def __init__(self, profile: str, lane_width: float) -> None:
+        self.name = f"oracle-{profile}"
+        self.profile = profile
+        self._a_lim = profile_limit(profile)
+        self._sy = lane_width
+
+    def choose(self, X: np.ndarray) -> Choice:
+        sx = optimal_sx(X[:, 0], X[:, 1], X[:, 2], self._a_lim, self._sy)
+        n = len(sx)
+        return Choice(sx, np.full(n, ""), np.zeros(n, dtype=bool))
+
+
+class PlannerPolicy(Policy):
+    """A planner of :mod:`planner.inference` (``plan_details`` gives head used and clamping)."""
+
+    def __init__(self, name: str, planner: Any, profile: str) -> None:
+        self.name, self.profile, self.planner = name, profile, planner
+
+    def choose(self, X: np.ndarray) -> Choice:
+        d = self.planner.plan_details(X)
+        return Choice(np.asarray(d.sx), np.asarray(d.head).astype(str), np.asarray(d.clamped))
+
+
+class PredictPolicy(Policy):
+    """Anything with SB3's ``predict``: actions in [-1, 1] mapped onto the range.
+
+    Observations are passed as float32 (N, 3), as a vectorised ``LaneChange-v0`` gives them;
+    actions outside [-1, 1] are clipped like the environment does, and counted as clamped.
+    """
+
+    def __init__(self, name: str, model: Any, profile: str) -> None:
+        if not callable(getattr(model, "predict", None)):
+            raise ValueError(f"policy {name!r}: object has no predict() method")
+        self.name, self.profile, self.model = name, profile, model
+
+    def choose(self, X: np.ndarray) -> Choice:
+        obs = X.astype(np.float32)
+        action, _ = self.model.predict(obs, deterministic=True)
+        a = np.asarray(action, dtype=np.float64).reshape(len(X), -1)[:, 0]
+        if not np.isfinite(a).all():
+            raise ValueError(f"policy {self.name!r} returned a non-finite action")
+        sx = action_to_sx(a, X[:, 1], X[:, 2])
+        return Choice(sx, np.full(len(X), ""), np.abs(a) > 1.0)
+
+
+def _import_object(path: str) -> Any:
+    module, _, attr = path.partition(":")
+    if not module or not attr:
+        raise ValueError(f"--policies: {path!r} is not a policy name or 'module:attribute'")
+    try:
+        obj = importlib.import_module(module)
+    except ImportError as exc:
+        raise ValueError(f"--policies: cannot import {module!r} ({exc})") from None
+    for part in attr.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise ValueError(f"--policies: {module!r} has no attribute {attr!r}") from None
+    # A class or a factory function is called once; an instance is used as it is.
+    if isinstance(obj, type) or (not hasattr(obj, "predict") and callable(obj)):
+        obj = obj()
+    return obj
+
+
+def make_policy(spec: str, lane_width: float) -> Policy:
+    """Build the policy named by ``spec`` (see the module notes).
+
+    Raises ``ValueError`` for an unknown name, and ``LookupError`` when a shipped model is not
+    installed (the study skips optional SB3 agents in that case).
+    """
+    if spec in ORACLES:
+        return OraclePolicy(own_profile(spec), lane_width)
+    if spec in SHIPPED:
+        try:
+            model = load_pretrained(spec)
+        except ValueError as exc:
+            if "unknown pretrained" in str(exc) or "not installed" in str(exc):
+                raise LookupError(str(exc)) from None
+            raise
+        if hasattr(model, "plan_details"):
+            return PlannerPolicy(spec, model, own_profile(spec))
+        return PredictPolicy(spec, model, own_profile(spec))
+    path, _, profile = spec.partition("@")
+    profile = profile or "baseline"
+    if profile not in PROFILES:
+        raise ValueError(f"--policies: {spec!r}: profile must be one of {', '.join(PROFILES)}")
+    obj = _import_object(path)
+    if hasattr(obj, "plan_details"):
+        return PlannerPolicy(spec, obj, profile)
+    return PredictPolicy(spec, obj, profile)

@@ -1,0 +1,373 @@
+"""The planners: a trained MLP evaluated with numpy only (no torch, no scikit-learn).
+
+:class:`GatedPlanner` is the paper's planner (backbone, B and P heads, error-winner gate);
+:class:`SingleHeadPlanner` is a single-head MLP (Benchmarks 1–3, and stage 1 alone). Both
+take inputs X = [speed (m/s), sx_min (m), sx_max (m)], return S_x in metres, always clamped into
+[sx_min, sx_max], and offer Stable-Baselines3's ``predict`` for ``LaneChange-v0`` observations,
+mapping S_x onto actions with :func:`lc_env.actions.sx_to_action` (the environment's own map).
+
+The layers are evaluated in float64 from the stored float32 weights, so the numpy path equals
+the torch network (run in float64) to round-off. :func:`load_planner` reads an artifact
+(:mod:`planner.inference.artifact`) and ``planner.save(path)`` writes one.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lc_env.actions import sx_to_action
+from lc_env.validation import as_float_array, require_ordered_range, require_positive
+from planner.inference.artifact import (
+    META_FILE,
+    ArtifactContents,
+    read_planner_artifact,
+    write_planner_artifact,
+)
+from planner.inference.gate import LogisticGate, gate_features
+from planner.inference.scaling import RobustScaler, YeoJohnson
+from planner.io import reading_artifact
+
+__all__ = ["GatedPlanner", "SingleHeadPlanner", "PlanDetails", "validate_inputs", "load_planner"]
+
+
+def validate_inputs(X: Any) -> np.ndarray:
+    """X as float64 (N, 3) [speed, sx_min, sx_max]; a (3,) row becomes (1, 3).
+
+    Raises ``ValueError`` naming the field for NaN/inf, speed ≤ 0, sx_min ≤ 0 or
+    sx_min ≥ sx_max.
+    """
+    try:
+        arr = np.asarray(X, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"X must be numeric [speed, sx_min, sx_max], got {X!r}") from None
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(
+            f"X must have shape (3,) or (N, 3) = [speed, sx_min, sx_max], got {np.shape(X)}"
+        )
+    # Fast path for the common, valid case (this runs on every plan() call); the named checks
+    # below only run to word the error.
+    if (
+        np.isfinite(arr).all()
+        and (arr[:, 0] > 0).all()
+        and (arr[:, 1] > 0).all()
+        and (arr[:, 1] < arr[:, 2]).all()
+    ):
+        return arr
+    for j, name in enumerate(("speed", "sx_min", "sx_max")):
+        as_float_array(name, arr[:, j])
+    require_positive("speed", arr[:, 0])
+    require_positive("sx_min", arr[:, 1])
+    require_ordered_range("sx_min", arr[:, 1], "sx_max", arr[:, 2])
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class PlanDetails:
+    """Per-input record of a planning call, all arrays of shape (N,).
+
+    Attributes:
+        sx: the planned S_x, m, inside [sx_min, sx_max].
+        sx_raw: the chosen head's output before clamping, m.
+        clamped: whether ``sx_raw`` lay outside [sx_min, sx_max].
+        head: the head used: ``"B"`` or ``"P"`` (gated planner) or ``"single"``.
+        gate_probability: P_P(u) of the gate, or None for a single-head planner.
+    """
+
+    sx: np.ndarray
+    sx_raw: np.ndarray
+    clamped: np.ndarray
+    head: np.ndarray
+    gate_probability: np.ndarray | None = None
+
+
+def _linear_layers(weights: Mapping[str, np.ndarray], prefixes: list[str]) -> list[tuple]:
+    layers = []
+    for p in prefixes:
+        try:
+            W = np.asarray(weights[f"{p}.weight"], dtype=np.float64)
+            b = np.asarray(weights[f"{p}.bias"], dtype=np.float64)
+        except KeyError as exc:
+            raise ValueError(f"weights lack tensor {exc.args[0]!r}") from None
+        if W.ndim != 2 or b.shape != (W.shape[0],):
+            raise ValueError(f"tensor {p}: weight {W.shape} and bias {b.shape} do not fit")
+        if not (np.isfinite(W).all() and np.isfinite(b).all()):
+            raise ValueError(f"tensor {p} has non-finite values")
+        layers.append((W, b))
+    for (W0, _), (W1, _) in zip(layers, layers[1:]):
+        if W1.shape[1] != W0.shape[0]:
+            raise ValueError(f"layer widths do not chain: {W0.shape} then {W1.shape}")
+    return layers
+
+
+def _backbone_prefixes(weights: Mapping[str, np.ndarray]) -> list[str]:
+    n = len([k for k in weights if k.startswith("backbone.") and k.endswith(".weight")])
+    if n == 0:
+        raise ValueError("weights lack the backbone")
+    return [f"backbone.{3 * i}" for i in range(n)]
+
+
+def _head_prefixes(weights: Mapping[str, np.ndarray], head: str) -> list[str]:
+    if head == "b":
+        return ["head_b"]
+    return ["head_p.0", "head_p.2"] if "head_p.2.weight" in weights else ["head_p.0"]
+
+
+def _mlp(layers: list[tuple], h: np.ndarray, relu_last: bool) -> np.ndarray:
+    for i, (W, b) in enumerate(layers):
+        h = h @ W.T + b
+        if relu_last or i < len(layers) - 1:
+            h = np.maximum(h, 0.0)
+    return h
+
+
+class _PlannerBase:
+    """Shared machinery: input checks, the numpy backbone, clamping, SB3 ``predict``, saving."""
+
+    kind: str
+    input_scaler: RobustScaler
+    weights: Mapping[str, np.ndarray]
+    metadata: dict[str, Any]
+
+    def _build(self, head_names: list[str]) -> None:
+        names = _backbone_prefixes(self.weights)
+        backbone = _linear_layers(self.weights, names)
+        if backbone[0][0].shape[1] != 3:
+            raise ValueError(f"backbone input width must be 3, got {backbone[0][0].shape[1]}")
+        heads = {}
+        for h in head_names:
+            layers = _linear_layers(self.weights, _head_prefixes(self.weights, h))
+            if layers[0][0].shape[1] != backbone[-1][0].shape[0] or layers[-1][0].shape[0] != 1:
+                raise ValueError(f"head {h.upper()} does not fit the backbone")
+            heads[h] = layers
+        object.__setattr__(self, "_backbone", backbone)
+        object.__setattr__(self, "_heads", heads)
+        for arr in self.weights.values():
+            if isinstance(arr, np.ndarray):
+                arr.setflags(write=False)
+
+    # -- numpy network -------------------------------------------------------------------
+    def features(self, X: Any) -> np.ndarray:
+        """Backbone output h_K, (N, width), for validated inputs X (N, 3) in SI units."""
+        return _mlp(self._backbone, self.input_scaler.transform(validate_inputs(X)), True)
+
+    def _head_transformed(self, h: np.ndarray, head: str) -> np.ndarray:
+        return _mlp(self._heads[head], h, False)[:, 0]
+
+    # -- public API ----------------------------------------------------------------------
+    def plan_details(self, X: Any) -> PlanDetails:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def plan_batch(self, X: Any) -> np.ndarray:
+        """S_x (m), shape (N,), for X of shape (N, 3) [speed m/s, sx_min m, sx_max m]."""
+        return self.plan_details(X).sx
+
+    def plan(self, speed: float, sx_min: float, sx_max: float) -> float:
+        """S_x (m) for one scenario: speed m/s, feasible range [sx_min, sx_max] m."""
+        row = []
+        for name, value in (("speed", speed), ("sx_min", sx_min), ("sx_max", sx_max)):
+            if np.ndim(value) != 0:
+                raise ValueError(
+                    f"{name} must be a single number, got shape {np.shape(value)}; "
+                    "use plan_batch for many scenarios"
+                )
+            row.append(float(as_float_array(name, value)))
+        return float(self.plan_batch(np.array([row], dtype=np.float64))[0])
+
+    def head_used(self, X: Any) -> np.ndarray:
+        """The head that plans each row: array of ``"B"``/``"P"`` (or ``"single"``)."""
+        return self.plan_details(X).head
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Stable-Baselines3 policy interface for ``LaneChange-v0`` observations.
+
+        Args:
+            observation: [speed, sx_min, sx_max], shape (3,) or (N, 3) (a vectorised env).
+            state, episode_start: passed through / ignored (the planner has no memory).
+            deterministic: ignored; planning is deterministic.
+
+        Returns:
+            ``(action, state)``: float32 actions in [-1, 1] of shape (1,) or (N, 1).
+        """
+        obs = np.asarray(observation)
+        single = obs.ndim == 1
+        X = validate_inputs(obs)
+        sx = self.plan_batch(X)
+        action = sx_to_action(sx, X[:, 1], X[:, 2]).astype(np.float32)[:, None]
+        return (action[0] if single else action), state
+
+    def artifact_fields(self) -> dict[str, Any]:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write this planner to directory ``path`` (:mod:`planner.inference.artifact`),
+        atomically: an earlier artifact there survives a failure."""
+        write_planner_artifact(path, self.kind, self.weights, self.artifact_fields(), self.metadata)
+
+    @property
+    def name(self) -> str:
+        return str(self.metadata.get("name", self.kind))
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(name={self.name!r})"
+
+
+def _clamp(raw: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = X[:, 1], X[:, 2]
+    sx = np.clip(raw, lo, hi)
+    return sx, (raw < lo) | (raw > hi)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class SingleHeadPlanner(_PlannerBase):
+    """A single-head MLP planner (Benchmarks 1–3; also the stage-1 network).
+
+    Attributes:
+        input_scaler: the robust scaler of eq. (13).
+        target: the Yeo–Johnson transform of its training targets.
+        weights: float32 arrays ``backbone.*`` and ``head_b.*`` (see :mod:`planner.model`).
+        metadata: JSON-ready provenance (name, data, training config, metrics).
+    """
+
+    input_scaler: RobustScaler
+    target: YeoJohnson
+    weights: Mapping[str, np.ndarray]
+    metadata: dict[str, Any] = field(default_factory=dict)
+    kind = "single"
+
+    def __post_init__(self) -> None:
+        self._build(["b"])
+
+    def predict_raw(self, X: Any) -> np.ndarray:
+        """The head's output (m) before clamping, shape (N,)."""
+        h = self.features(X)
+        return self.target.inverse_transform(self._head_transformed(h, "b"))
+
+    def plan_details(self, X: Any) -> PlanDetails:
+        X = validate_inputs(X)
+        raw = self.predict_raw(X)
+        sx, clamped = _clamp(raw, X)
+        return PlanDetails(sx, raw, clamped, np.full(len(sx), "single"), None)
+
+    def artifact_fields(self) -> dict[str, Any]:
+        return {"input_scaler": self.input_scaler.to_dict(), "target": self.target.to_dict()}
+
+    @classmethod
+    def from_artifact(cls, a: ArtifactContents) -> SingleHeadPlanner:
+        f = a.fields
+        return cls(
+            RobustScaler.from_dict(f["input_scaler"]),
+            YeoJohnson.from_dict(f["target"]),
+            a.tensors,
+            a.metadata,
+        )
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class GatedPlanner(_PlannerBase):
+    """The dual-head gated planner (paper §III.C–D).
+
+    Attributes:
+        input_scaler: the robust scaler of eq. (13), fitted on the baseline training split.
+        yj_b, yj_p: Yeo–Johnson transforms of the B and P domains (eq. 19).
+        weights: float32 arrays ``backbone.*``, ``head_b.*`` and ``head_p.*``.
+        gate: the error-winner logistic gate P_P(u).
+        tau: the threshold τ: the P head plans where P_P(u) > τ (eq. 24).
+        metadata: JSON-ready provenance (name, data, training config, metrics).
+    """
+
+    input_scaler: RobustScaler
+    yj_b: YeoJohnson
+    yj_p: YeoJohnson
+    weights: Mapping[str, np.ndarray]
+    gate: LogisticGate
+    tau: float
+    metadata: dict[str, Any] = field(default_factory=dict)
+    kind = "gated"
+
+    def __post_init__(self) -> None:
+        tau = float(as_float_array("tau", self.tau))
+        if not 0.0 <= tau <= 1.0:
+            raise ValueError(f"tau must be in [0, 1], got {tau!r}")
+        object.__setattr__(self, "tau", tau)
+        self._build(["b", "p"])
+
+    def head_predictions(self, X: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Both heads' outputs (m) before clamping: ``(sx_B, sx_P)``, each (N,)."""
+        h = self.features(X)
+        return (
+            self.yj_b.inverse_transform(self._head_transformed(h, "b")),
+            self.yj_p.inverse_transform(self._head_transformed(h, "p")),
+        )
+
+    def gate_probability(self, X: Any) -> np.ndarray:
+        """P_P(u), shape (N,), for X (N, 3) [speed m/s, sx_min m, sx_max m]."""
+        return self.gate.probability(gate_features(validate_inputs(X)))
+
+    def plan_details(self, X: Any) -> PlanDetails:
+        X = validate_inputs(X)
+        raw_b, raw_p = self.head_predictions(X)
+        prob = self.gate.probability(gate_features(X))
+        use_p = prob > self.tau
+        raw = np.where(use_p, raw_p, raw_b)
+        sx, clamped = _clamp(raw, X)
+        return PlanDetails(sx, raw, clamped, np.where(use_p, "P", "B"), prob)
+
+    def artifact_fields(self) -> dict[str, Any]:
+        return {
+            "input_scaler": self.input_scaler.to_dict(),
+            "yj_b": self.yj_b.to_dict(),
+            "yj_p": self.yj_p.to_dict(),
+            "gate": self.gate.to_dict(),
+            "tau": self.tau,
+        }
+
+    @classmethod
+    def from_artifact(cls, a: ArtifactContents) -> GatedPlanner:
+        f = a.fields
+        return cls(
+            RobustScaler.from_dict(f["input_scaler"]),
+            YeoJohnson.from_dict(f["yj_b"]),
+            YeoJohnson.from_dict(f["yj_p"]),
+            a.tensors,
+            LogisticGate.from_dict(f["gate"]),
+            f["tau"],
+            a.metadata,
+        )
+
+    def baseline_planner(self) -> SingleHeadPlanner:
+        """The stage-1 network alone (backbone and B head), as a single-head planner."""
+        weights = {k: v for k, v in self.weights.items() if not k.startswith("head_p.")}
+        meta = {"name": f"{self.name} (B head)", "base": self.name}
+        return SingleHeadPlanner(self.input_scaler, self.yj_b, weights, meta)
+
+
+_KINDS: dict[str, type[SingleHeadPlanner] | type[GatedPlanner]] = {
+    "single": SingleHeadPlanner,
+    "gated": GatedPlanner,
+}
+
+
+def load_planner(path: str | os.PathLike[str]) -> GatedPlanner | SingleHeadPlanner:
+    """Read the planner artifact at ``path`` (a directory written by ``planner.save``, or its
+    ``planner.json``); every check of :func:`read_planner_artifact` applies, and a kind, field
+    or tensor that does not fit is a ``ValueError`` naming the file."""
+    contents = read_planner_artifact(path)
+    meta_path = contents.path / META_FILE
+    cls = _KINDS.get(contents.kind) if isinstance(contents.kind, str) else None
+    if cls is None:
+        raise ValueError(f"{meta_path}: unknown planner kind {contents.kind!r}")
+    with reading_artifact(meta_path):
+        return cls.from_artifact(contents)

@@ -1,0 +1,155 @@
+"""Input and target scaling of the planner MLP (paper eqs. 13 and 19), evaluated with numpy.
+
+- :class:`RobustScaler`: componentwise (x − median) / (q95 − q5) of the training split (eq. 13).
+- :class:`YeoJohnson`: the Yeo–Johnson power transform of the targets, one per domain, followed
+  by standardisation to zero mean and unit variance, exactly as scikit-learn's
+  ``PowerTransformer(method="yeo-johnson", standardize=True)`` does. Its λ is fitted by
+  scikit-learn in training code (:func:`planner.training.scaling.fit_yeo_johnson`); the forward
+  and inverse maps here are numpy, so planning never imports scikit-learn. The inverse equals
+  ``PowerTransformer.inverse_transform`` to float64 round-off (a test checks 1e-6).
+
+Both are small frozen dataclasses with learned attributes ending in ``_`` and a JSON-ready
+``to_dict`` / ``from_dict`` pair used by :mod:`planner.inference.artifact`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lc_env.validation import as_float_array, as_float_vector
+
+__all__ = ["RobustScaler", "YeoJohnson", "yeo_johnson_forward"]
+
+_EPS = np.spacing(1.0)
+
+
+@dataclass(frozen=True, eq=False)
+class RobustScaler:
+    """x̃ = (x − center_) / scale_ componentwise (eq. 13).
+
+    Attributes:
+        center_: (d,) median of each column of the training inputs, in their units.
+        scale_: (d,) 95th minus 5th percentile of each column (> 0), same units.
+    """
+
+    center_: np.ndarray
+    scale_: np.ndarray
+
+    def __post_init__(self) -> None:
+        center = as_float_vector("center_", self.center_)
+        scale = as_float_vector("scale_", self.scale_, center.size)
+        if (scale <= 0).any():
+            raise ValueError(f"scale_ must be > 0, got {scale.tolist()!r}")
+        object.__setattr__(self, "center_", center)
+        object.__setattr__(self, "scale_", scale)
+
+    @classmethod
+    def fit(cls, X: Any, quantiles: tuple[float, float] = (5.0, 95.0)) -> RobustScaler:
+        """Fit on ``X`` of shape (N, d); refuses a constant column (zero inter-quantile range)."""
+        X = as_float_array("X", X)
+        if X.ndim != 2 or X.shape[0] < 2:
+            raise ValueError(f"X must have shape (N >= 2, d), got {X.shape}")
+        lo, hi = np.percentile(X, quantiles, axis=0)
+        scale = hi - lo
+        if (scale <= 0).any():
+            col = int(np.argmax(scale <= 0))
+            raise ValueError(
+                f"X column {col} has a zero {quantiles[0]:g}-{quantiles[1]:g} % inter-quantile "
+                "range; it cannot be scaled"
+            )
+        return cls(np.median(X, axis=0), scale)
+
+    def transform(self, X: Any) -> np.ndarray:
+        """(N, d) or (d,) inputs in their units -> the same shape, dimensionless."""
+        return (np.asarray(X, dtype=np.float64) - self.center_) / self.scale_
+
+    def to_dict(self) -> dict[str, list[float]]:
+        return {"center": self.center_.tolist(), "scale": self.scale_.tolist()}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> RobustScaler:
+        return cls(np.asarray(d["center"], dtype=np.float64), np.asarray(d["scale"], float))
+
+
+@dataclass(frozen=True, eq=False)
+class YeoJohnson:
+    """Standardised Yeo–Johnson transform of a 1-D target (S_x, m).
+
+    Attributes:
+        lambda_: the Yeo–Johnson exponent λ.
+        mean_, scale_: mean and standard deviation (ddof 0, > 0) of the transformed training
+            targets, as ``PowerTransformer(standardize=True)`` uses them.
+    """
+
+    lambda_: float
+    mean_: float
+    scale_: float
+
+    def __post_init__(self) -> None:
+        for name in ("lambda_", "mean_", "scale_"):
+            value = float(as_float_array(name, getattr(self, name)))
+            object.__setattr__(self, name, value)
+        if self.scale_ <= 0:
+            raise ValueError(f"scale_ must be > 0, got {self.scale_!r}")
+
+    def transform(self, y: Any) -> np.ndarray:
+        """Targets (m) -> standardised transformed values."""
+        return (
+            yeo_johnson_forward(np.asarray(y, dtype=np.float64), self.lambda_) - self.mean_
+        ) / self.scale_
+
+    def inverse_transform(self, z: Any) -> np.ndarray:
+        """Standardised transformed values -> targets (m), as ``PowerTransformer`` does.
+
+        A network may extrapolate past the values the transform can reach (for λ < 0 the
+        positive branch is bounded by −1/λ, for λ > 2 the negative one by 1/(λ − 2)). Such values
+        are moved to just inside that bound instead of becoming NaN; the result is then very
+        large in magnitude and the planner's clamp to [sx_min, sx_max] takes over.
+        """
+        raw = np.asarray(z, dtype=np.float64) * self.scale_ + self.mean_
+        lam = self.lambda_
+        if lam < 0:
+            raw = np.minimum(raw, (1.0 - 1e-12) * (-1.0 / lam))
+        if lam > 2:
+            raw = np.maximum(raw, (1.0 - 1e-12) * (1.0 / (2.0 - lam)))
+        return _yj_inverse(raw, lam)
+
+    def to_dict(self) -> dict[str, float]:
+        return {"lambda": self.lambda_, "mean": self.mean_, "scale": self.scale_}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> YeoJohnson:
+        return cls(float(d["lambda"]), float(d["mean"]), float(d["scale"]))
+
+
+def yeo_johnson_forward(y: np.ndarray, lam: float) -> np.ndarray:
+    """Yeo–Johnson ψ(y; λ), the formulas of ``scipy.stats.yeojohnson``."""
+    out = np.empty_like(y)
+    pos = y >= 0
+    if abs(lam) < _EPS:
+        out[pos] = np.log1p(y[pos])
+    else:
+        out[pos] = (np.power(y[pos] + 1.0, lam) - 1.0) / lam
+    if abs(lam - 2.0) > _EPS:
+        out[~pos] = -(np.power(1.0 - y[~pos], 2.0 - lam) - 1.0) / (2.0 - lam)
+    else:
+        out[~pos] = -np.log1p(-y[~pos])
+    return out
+
+
+def _yj_inverse(x: np.ndarray, lam: float) -> np.ndarray:
+    """Inverse of ψ, term for term ``PowerTransformer._yeo_johnson_inverse_transform``."""
+    out = np.zeros_like(x)
+    pos = x >= 0
+    if abs(lam) < _EPS:
+        out[pos] = np.exp(x[pos]) - 1.0
+    else:
+        out[pos] = np.power(x[pos] * lam + 1.0, 1.0 / lam) - 1.0
+    if abs(lam - 2.0) > _EPS:
+        out[~pos] = 1.0 - np.power(-(2.0 - lam) * x[~pos] + 1.0, 1.0 / (2.0 - lam))
+    else:
+        out[~pos] = 1.0 - np.exp(-x[~pos])
+    return out

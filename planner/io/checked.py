@@ -1,0 +1,83 @@
+"""Reading artifact files that are checked before they are parsed.
+
+An artifact (a planner or an SB3 agent) is a directory with one JSON document that names its
+format and version and lists its payload files by name and sha256. :func:`read_document` parses
+and checks that JSON; :func:`read_listed_file` returns a payload's bytes only after checking
+that the name stays inside the directory, that the file exists, and that its checksum matches.
+Both raise ``ValueError`` saying what is wrong, never a parser's traceback.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+__all__ = ["sha256_hex", "read_document", "listed_path", "read_listed_file", "reading_artifact"]
+
+
+def sha256_hex(data: bytes) -> str:
+    """Hex sha256 of ``data``."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def read_document(path: Path, fmt: str, version: int) -> dict[str, Any]:
+    """The JSON object at ``path``, checked to be of format ``fmt`` and version ``version``."""
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: corrupted or truncated JSON ({exc})") from None
+    if not isinstance(meta, dict) or meta.get("format") != fmt:
+        raise ValueError(f"{path}: not a {fmt} artifact")
+    if meta.get("format_version") != version:
+        raise ValueError(
+            f"{path}: format version {meta.get('format_version')!r} is not supported (this code "
+            f"reads version {version})"
+        )
+    return meta
+
+
+def listed_path(directory: Path, entry: Mapping[str, Any], role: str) -> Path:
+    """The payload file ``entry["file"]`` of ``directory``: a bare name, present on disk."""
+    name = entry["file"]
+    # The payload must sit inside the artifact: a bare file name, never a path elsewhere.
+    if not isinstance(name, str) or not name or Path(name).name != name:
+        raise ValueError(f"{role} file must be a bare file name, got {name!r}")
+    path = directory / name
+    if not path.is_file():
+        raise ValueError(f"{str(directory)!r}: {role} file {name!r} is missing")
+    return path
+
+
+def read_listed_file(directory: Path, entry: Mapping[str, Any], role: str) -> bytes:
+    """The bytes of the payload file of ``entry`` (``{"file": name, "sha256": hex}``), after
+    :func:`listed_path` and a checksum comparison."""
+    path = listed_path(directory, entry, role)
+    data = path.read_bytes()
+    if sha256_hex(data) != entry["sha256"]:
+        raise ValueError(
+            f"{path}: checksum mismatch (the {role} file is truncated, corrupted or from another "
+            "artifact)"
+        )
+    return data
+
+
+@contextlib.contextmanager
+def reading_artifact(meta_path: Path) -> Iterator[None]:
+    """Report what goes wrong while interpreting an artifact as one ``ValueError``.
+
+    A missing key or a value of the wrong type (``KeyError``, ``TypeError``, ``AttributeError``)
+    becomes "malformed artifact" naming ``meta_path``; any other ``ValueError`` gets the artifact
+    directory in front unless it names it already.
+    """
+    directory = str(meta_path.parent)
+    try:
+        yield
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise ValueError(f"{meta_path}: malformed artifact ({type(exc).__name__}: {exc})") from None
+    except ValueError as exc:
+        msg = str(exc)
+        raise ValueError(msg if directory in msg else f"{directory!r}: {msg}") from None

@@ -1,0 +1,295 @@
+"""Performance harness: each figure against a reference measured in the same run.
+
+``lc-planner perf`` prints a table (:mod:`planner.perf.report`) and writes JSON. Every timing
+has a warm-up and repeats and is reported as min / median / max (:mod:`planner.perf.timing`).
+
+| figure | reference (same run) | target |
+|---|---|---|
+| ``plan_batch`` on 10,000 off-grid scenarios | exhaustive search at 0.1 m (numpy), closed form | ≥ 20× faster than exhaustive |
+| single ``plan()`` p50 / p99 | one exhaustive-search call | p50 ≤ 2× the exhaustive call |
+| ``LaneChange-v0`` synthetic episodes/s | — | ≥ 10,000 |
+| highway ``"predict"`` episodes/s | raw ``highway-fast-v0`` resets/s | ≥ 0.75× |
+| highway ``"simulate"`` episodes/s | the same | report |
+| async vector env, 2 workers | single process | report scaling |
+| training all five models at paper settings (``--training``) | — | ≤ 10 min |
+| fresh process: import + ``load_pretrained`` + first ``plan`` | — | ≤ 0.5 s, no torch / sklearn |
+| peak memory of that process | — | report |
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import textwrap
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from lc_env.constants import REPRESENTATIVE_CASE
+from planner.perf.timing import Timing, measure, per_call_ns
+
+__all__ = ["PerfArgs", "run_perf"]
+
+
+@dataclass(frozen=True)
+class PerfArgs:
+    """Sizes of the harness (``quick`` shrinks them for a smoke test).
+
+    Attributes:
+        scenarios: off-grid scenarios for ``plan_batch``.
+        single_calls: timed single ``plan()`` / exhaustive calls.
+        synthetic_episodes, highway_episodes, simulate_episodes: episodes per timed run.
+        repeat: timed runs per figure.
+        training: also time the training of all five models at paper settings (minutes).
+        model: the planner measured.
+        seed: seeds the scenarios.
+    """
+
+    scenarios: int = 10_000
+    single_calls: int = 2_000
+    synthetic_episodes: int = 20_000
+    highway_episodes: int = 300
+    simulate_episodes: int = 100
+    vector_steps: int = 200
+    repeat: int = 5
+    training: bool = False
+    model: str = "planner-pcomf"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("scenarios", "single_calls", "synthetic_episodes", "highway_episodes",
+                     "simulate_episodes", "vector_steps", "repeat"):  # fmt: skip
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+
+    @classmethod
+    def quick(cls, **kw: Any) -> PerfArgs:
+        small = dict(scenarios=200, single_calls=50, synthetic_episodes=200, highway_episodes=4,
+                     simulate_episodes=2, vector_steps=4, repeat=2)  # fmt: skip
+        return cls(**{**small, **kw})
+
+
+def _timing_row(t: Timing) -> dict[str, float]:
+    return {**t.as_dict(), **{f"rate_{k}": v for k, v in t.rates().items()}}
+
+
+def measure_planning(args: PerfArgs) -> dict[str, Any]:
+    """``plan_batch`` vs exhaustive search and closed form; single ``plan()`` vs one search."""
+    import planner
+    from planner.datasets import off_grid_scenarios
+    from planner.oracle import exhaustive_search, optimal_sx
+
+    model = planner.load_pretrained(args.model)
+    a_lim = float(model.metadata.get("a_lim") or 0.03 * 9.81)
+    X = off_grid_scenarios(args.scenarios, args.seed)
+    v, lo, hi = X[:, 0], X[:, 1], X[:, 2]
+    t_plan = measure(lambda _: model.plan_batch(X), 1, args.repeat)
+    t_exh = measure(lambda _: exhaustive_search(v, lo, hi, a_lim, resolution=0.1), 1, args.repeat)
+    t_closed = measure(lambda _: optimal_sx(v, lo, hi, a_lim), 1, args.repeat)
+
+    # Cycle through the scenarios so that no call is served from a warm cache of the same input.
+    rows = [(float(a), float(b), float(c)) for a, b, c in X]
+    cursor = iter(range(10**12))
+
+    def one_plan() -> None:
+        model.plan(*rows[next(cursor) % len(rows)])
+
+    def one_search() -> None:
+        exhaustive_search(*rows[next(cursor) % len(rows)], a_lim, resolution=0.1)
+
+    plan_ns = np.array(per_call_ns(one_plan, args.single_calls, warmup=100))
+    search_ns = np.array(per_call_ns(one_search, args.single_calls, warmup=100))
+    pct = lambda a, q: float(np.percentile(a, q)) / 1e3  # noqa: E731  (µs)
+    return {
+        "model": args.model,
+        "scenarios": int(len(X)),
+        "plan_batch": _timing_row(t_plan),
+        "exhaustive_search": _timing_row(t_exh),
+        "closed_form": _timing_row(t_closed),
+        "speedup_vs_exhaustive": t_exh.median / t_plan.median,
+        "slowdown_vs_closed_form": t_plan.median / t_closed.median,
+        "plan_single_us": {
+            "p50": pct(plan_ns, 50),
+            "p99": pct(plan_ns, 99),
+            "min": pct(plan_ns, 0),
+            "max": pct(plan_ns, 100),
+        },  # fmt: skip
+        "exhaustive_single_us": {
+            "p50": pct(search_ns, 50),
+            "p99": pct(search_ns, 99),
+            "min": pct(search_ns, 0),
+            "max": pct(search_ns, 100),
+        },  # fmt: skip
+        "single_p50_ratio": pct(plan_ns, 50) / pct(search_ns, 50),
+    }
+
+
+def measure_env(args: PerfArgs) -> dict[str, Any]:
+    """Episodes per second of ``LaneChange-v0`` and resets per second of raw highway-fast-v0."""
+    from planner.perf.env_speed import highway_fast_reset_timing, highway_timing, synthetic_timing
+
+    out: dict[str, Any] = {
+        "synthetic": _timing_row(synthetic_timing(args.synthetic_episodes, args.repeat)),
+        "highway_fast_v0_reset": _timing_row(
+            highway_fast_reset_timing(args.highway_episodes, args.repeat)
+        ),
+        "highway_predict": _timing_row(
+            highway_timing("predict", args.highway_episodes, args.repeat)
+        ),
+        "highway_simulate": _timing_row(
+            highway_timing("simulate", args.simulate_episodes, args.repeat)
+        ),
+    }
+    ref = out["highway_fast_v0_reset"]["rate_median"]
+    out["predict_over_highway_fast"] = out["highway_predict"]["rate_median"] / ref
+    out["simulate_over_highway_fast"] = out["highway_simulate"]["rate_median"] / ref
+    return out
+
+
+def measure_vector(args: PerfArgs) -> dict[str, Any]:
+    """Highway episodes/s: one process vs ``gym.make_vec(..., "async")`` with 2 workers."""
+    import gymnasium as gym
+
+    import lc_env  # noqa: F401
+    from planner.perf.env_speed import episode_runner
+
+    out: dict[str, Any] = {}
+    for traffic in ("synthetic", "highway"):
+        n_single = args.vector_steps * (50 if traffic == "synthetic" else 2)
+        single = gym.make("LaneChange-v0", traffic=traffic).unwrapped
+        single.reset(seed=args.seed)
+        t1 = measure(episode_runner(single), n_single, args.repeat)
+        # SAME_STEP autoreset (as SB3 does it): every step finishes one episode per worker and
+        # resets it; the default NEXT_STEP mode would spend every other step on a reset.
+        venv = gym.make_vec(
+            "LaneChange-v0",
+            num_envs=2,
+            vectorization_mode="async",
+            vector_kwargs={"autoreset_mode": gym.vector.AutoresetMode.SAME_STEP},
+            traffic=traffic,
+        )
+        venv.reset(seed=args.seed)
+        actions = np.zeros((2, 1), dtype=np.float32)
+
+        def vec_steps(n: int, venv=venv, actions=actions) -> None:
+            for _ in range(n):
+                venv.step(actions)
+
+        tv = measure(vec_steps, n_single // 2, args.repeat)
+        venv.close()
+        single_rate = t1.rates()["median"]
+        vec_rate = 2 * tv.rates()["median"]
+        out[traffic] = {"single_eps_per_s": single_rate, "async2_eps_per_s": vec_rate,
+                        "scaling": vec_rate / single_rate}  # fmt: skip
+    return out
+
+
+_STARTUP = textwrap.dedent(
+    """
+    import time
+    t0 = time.perf_counter()
+    import planner
+    p = planner.load_pretrained({model!r})
+    t1 = time.perf_counter()
+    sx = p.plan(*{case!r})
+    t2 = time.perf_counter()
+    import json, resource, sys
+    # VmHWM is this process image's own peak; ru_maxrss would also count the parent's memory
+    # copied at fork, before exec.
+    try:
+        with open("/proc/self/status") as fh:
+            peak = next(int(l.split()[1]) for l in fh if l.startswith("VmHWM")) / 1024
+    except (OSError, StopIteration):
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps({{
+        "import_and_load_s": t1 - t0, "first_plan_s": t2 - t1, "total_s": t2 - t0,
+        "sx": sx, "peak_rss_mib": peak,
+        "torch_imported": "torch" in sys.modules, "sklearn_imported": "sklearn" in sys.modules,
+    }}))
+    """
+)
+
+
+def measure_startup(args: PerfArgs) -> dict[str, Any]:
+    """A fresh interpreter: import planner, load the shipped model, plan once (median of runs)."""
+    import time
+
+    runs = []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        probe = _STARTUP.format(model=args.model, case=REPRESENTATIVE_CASE)
+        res = subprocess.run([sys.executable, "-c", probe],
+                             capture_output=True, text=True, check=False)  # fmt: skip
+        wall = time.perf_counter() - t0
+        if res.returncode != 0:
+            raise RuntimeError(f"start-up probe failed: {res.stderr.strip()}")
+        runs.append({**json.loads(res.stdout), "process_wall_s": wall})
+    key = lambda name: [r[name] for r in runs]  # noqa: E731
+    return {
+        "total_s": {
+            "min": min(key("total_s")),
+            "median": float(np.median(key("total_s"))),
+            "max": max(key("total_s")),
+        },  # fmt: skip
+        "process_wall_s": {
+            "min": min(key("process_wall_s")),
+            "median": float(np.median(key("process_wall_s"))),
+            "max": max(key("process_wall_s")),
+        },  # fmt: skip
+        "peak_rss_mib": max(key("peak_rss_mib")),
+        "torch_imported": any(key("torch_imported")),
+        "sklearn_imported": any(key("sklearn_imported")),
+    }
+
+
+def measure_training(args: PerfArgs) -> dict[str, Any]:
+    """Train all five models at paper settings (seed 0, as shipped) and time each stage."""
+    import time
+
+    from planner.training import train_models
+
+    t0 = time.perf_counter()
+    models = train_models(seed=args.seed, progress=True)
+    total = time.perf_counter() - t0
+    # Per-stage wall time and epochs (the per-epoch loss curves stay in the artifacts).
+    stages = {
+        name: {
+            stage: {k: v for k, v in rep.items() if k != "val_loss"}
+            for stage, rep in (m.metadata.get("stages") or {}).items()
+        }
+        for name, m in models.items()
+    }
+    return {"total_s": total, "stages": stages}
+
+
+def run_perf(args: PerfArgs) -> dict[str, Any]:
+    """Every measurement, with the machine described."""
+    result: dict[str, Any] = {
+        "machine": {
+            "cpu_count": os.cpu_count(),
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "python": platform.python_version(),
+            "load_avg_before": os.getloadavg(),
+        },
+        "args": asdict(args),
+    }
+    steps = [
+        ("planning", "plan_batch / plan() against exhaustive search", measure_planning),
+        ("env", "LaneChange-v0 against raw highway-fast-v0", measure_env),
+        ("vector", "async vector env against one process", measure_vector),
+        ("startup", "fresh-process start-up", measure_startup),
+    ]
+    if args.training:
+        steps.append(("training", "training of all five models (minutes)", measure_training))
+    for i, (key, what, measure_fn) in enumerate(steps, 1):
+        # The run takes minutes: say what is being measured (on stderr, away from the table).
+        print(f"[{i}/{len(steps)}] {what} ...", file=sys.stderr, flush=True)
+        result[key] = measure_fn(args)
+    result["machine"]["load_avg_after"] = os.getloadavg()
+    return result

@@ -1,0 +1,41 @@
+"""Personalizing a planner from a driver's own recorded lane changes (paper §IV.E).
+
+- :mod:`~planner.personalization.recordings` — the CSV schema, its validation, the record set;
+- :mod:`~planner.personalization.highd` — lane changes extracted from highD recordings
+  (the extraction rule itself: :mod:`~planner.personalization.highd_extraction`);
+- :mod:`~planner.personalization.workflow` — :func:`personalize_from_records`, behind
+  ``lc-planner personalize``;
+- :mod:`~planner.personalization.report` — the Markdown report and the gate-region figure;
+- :mod:`~planner.personalization.synthetic` — synthetic drivers and highD-format recordings
+  with a known ground truth.
+
+The names below load their module on first use: reading records needs numpy alone, while
+personalizing imports torch and scikit-learn.
+"""
+
+from __future__ import annotations
+
+from planner._lazy import exports
+
+_R = "planner.personalization.recordings"
+_W = "planner.personalization.workflow"
+__getattr__, __dir__, __all__ = exports(
+    __name__,
+    {
+        "BaselineData": _W,
+        "PersonalizationResult": _W,
+        "PersonalizeConfig": _W,
+        "ReadOptions": _W,
+        "min_records": _W,
+        "personalize_from_records": _W,
+        "read_driver_records": _W,
+        "ExtractionConfig": "planner.personalization.highd",
+        "read_highd": "planner.personalization.highd",
+        "Problem": _R,
+        "RecordSet": _R,
+        "RecordsError": _R,
+        "read_records": _R,
+        "synthetic_driver": "planner.personalization.synthetic",
+        "write_highd_recording": "planner.personalization.synthetic",
+    },
+)

@@ -1,0 +1,639 @@
+"""A driver's recorded lane changes: the CSV schema, its validation, and the record set.
+
+CSV schema (one row per lane change, header required, extra columns ignored)
+---------------------------------------------------------------------------
+=============  =========  ==================================================================
+column         unit       meaning
+=============  =========  ==================================================================
+``speed_kmh``  km/h       V_s at the start of the lane change  (give this **or** ``speed_mps``;
+``speed_mps``  m/s        with both, they must agree to 0.01 km/h and ``speed_mps`` is used)
+``sx_min``     m          shortest feasible S_x the traffic allowed (> 0)
+``sx_max``     m          longest feasible S_x (> ``sx_min``)
+``sx``         m          the observed longitudinal length of that lane change, in [sx_min, sx_max]
+``driver``     text       optional; ``driver=ID`` keeps that driver's rows only
+``timestamp``  s or ISO   optional; seconds (any epoch) or ISO 8601 (naive = UTC); a
+                          ``time_window=(start, end)`` keeps rows with start ≤ t ≤ end
+``lane_width`` m          optional; S_y of that lane change (> 0), else the ``lane_width`` default
+=============  =========  ==================================================================
+
+Validation collects *every* problem as one :class:`Problem` line naming the file, the row (its
+line number in the file, the header being line 1), the column and the value: a missing file or
+column, a row with the wrong number of fields, an empty, non-numeric or non-finite value, a
+speed ≤ 0, ``sx_min`` ≤ 0, ``sx_min`` ≥ ``sx_max``, an ``sx`` outside [``sx_min``, ``sx_max``].
+Rows of other drivers and outside the time window are not checked (they are not used). In
+strict mode (the default) any problem raises one :class:`RecordsError` listing all lines; with
+``skip_invalid=True`` invalid rows are dropped and kept in :attr:`RecordSet.rejected` with their
+reasons. A problem with the file itself (missing, unreadable, missing column) cannot be skipped.
+"""
+
+from __future__ import annotations
+
+import collections
+import csv
+import io
+import math
+import os
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from lc_env.constants import DEFAULT_LANE_WIDTH, kmh_to_mps, mps_to_kmh
+from planner.columns import ScenarioColumns
+from planner.datasets import Dataset
+from planner.io import atomic_write_text
+
+__all__ = [
+    "Problem",
+    "RecordsError",
+    "RecordSet",
+    "read_records",
+    "parse_timestamp",
+    "parse_time_window",
+    "CsvTable",
+    "read_csv_table",
+    "RECORD_COLUMNS",
+]
+
+RECORD_COLUMNS = ("sx_min", "sx_max", "sx")
+"""Required columns besides one speed column."""
+SPEED_COLUMNS = ("speed_mps", "speed_kmh")
+_SPEED_AGREEMENT_KMH = 0.01
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One problem with the input, printable as one line.
+
+    Attributes:
+        file: the file it is in.
+        where: ``"row N"`` (line number in the file) or another locator (highD: vehicle, frames);
+            None for a problem with the whole file.
+        column: the column concerned, if one.
+        value: the offending value as read, if one.
+        message: what is wrong.
+        kind: short category used to count reasons (e.g. ``"non-numeric"``, ``"sx outside range"``).
+    """
+
+    file: str
+    where: str | None
+    column: str | None
+    value: str | None
+    message: str
+    kind: str
+
+    def __str__(self) -> str:
+        parts = [p for p in (self.where, f"column {self.column}" if self.column else None) if p]
+        head = f"{self.file}: " + (", ".join(parts) + ": " if parts else "")
+        got = "" if self.value is None else f", got {self.value!r}"
+        return f"{head}{self.message}{got}"
+
+
+class RecordsError(ValueError):
+    """Input refused; :attr:`problems` holds every problem, the message lists one per line."""
+
+    def __init__(self, problems: Sequence[Problem], hint: str = "") -> None:
+        self.problems = tuple(problems)
+        n = len(self.problems)
+        head = f"{n} problem{'s' if n != 1 else ''} in the input{hint}:"
+        super().__init__("\n".join([head, *(str(p) for p in self.problems)]))
+
+
+def parse_timestamp(value: object) -> float:
+    """Seconds from a number or an ISO 8601 string (a naive time is taken as UTC).
+
+    Raises ``ValueError`` if ``value`` is neither.
+    """
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        t = float(value)
+    else:
+        text = str(value).strip()
+        try:
+            t = float(text)
+        except ValueError:
+            try:
+                dt = datetime.fromisoformat(text)
+            except ValueError:
+                raise ValueError(f"timestamp must be seconds or ISO 8601, got {value!r}") from None
+            if dt.tzinfo is None:
+                dt = dt.replace(tzinfo=timezone.utc)
+            t = dt.timestamp()
+    if not math.isfinite(t):
+        raise ValueError(f"timestamp must be finite, got {value!r}")
+    return t
+
+
+def parse_time_window(window: Sequence[object] | None) -> tuple[float, float] | None:
+    """``(start, end)`` seconds of a time window given as numbers or ISO 8601, or None."""
+    if window is None:
+        return None
+    if len(window) != 2:
+        raise ValueError(f"time_window must be (start, end), got {window!r}")
+    start, end = (parse_timestamp(w) for w in window)
+    if not start <= end:
+        raise ValueError(f"time_window start must be <= end, got {window!r}")
+    return start, end
+
+
+@dataclass(frozen=True, eq=False)
+class RecordSet(ScenarioColumns):
+    """Recorded lane changes, ready to personalize a planner.
+
+    Attributes:
+        X: (N, 3) float64, ``[speed (m/s), sx_min (m), sx_max (m)]``, the planner's inputs.
+        y: (N,) float64, the observed S_x (m).
+        lane_width: (N,) float64, S_y of each lane change (m).
+        timestamp: (N,) float64, seconds (NaN when unknown).
+        driver: N driver ids (``""`` when unknown).
+        source: N locators (file and row, or highD vehicle and frames).
+        range_source: N notes on the feasible range: ``"given"`` (CSV), ``"model"`` (the
+            gap-acceptance model's range), ``"model-run"`` (another feasible run of the model, the
+            one holding the observed S_x) or ``"widened"`` (see :mod:`planner.personalization.highd`).
+        n_read: rows (CSV) or laneId switches (highD) read.
+        n_unselected: of those, how many belonged to other drivers or lay outside the time window.
+        rejected: one :class:`Problem` per problem of each dropped row / lane change.
+        n_rejected: dropped rows / lane changes (a row may carry several problems).
+        duration: (N,) observed duration, s (NaN when unknown).
+    """
+
+    X: np.ndarray
+    y: np.ndarray
+    lane_width: np.ndarray
+    timestamp: np.ndarray
+    driver: tuple[str, ...]
+    source: tuple[str, ...]
+    range_source: tuple[str, ...]
+    n_read: int = 0
+    n_unselected: int = 0
+    rejected: tuple[Problem, ...] = ()
+    n_rejected: int = 0
+    duration: np.ndarray | None = field(default=None)
+
+    def __post_init__(self) -> None:
+        X = np.asarray(self.X, dtype=np.float64).reshape(-1, 3)
+        n = X.shape[0]
+        object.__setattr__(self, "X", X)
+        for name in ("y", "lane_width", "timestamp"):
+            arr = np.asarray(getattr(self, name), dtype=np.float64).reshape(-1)
+            if arr.shape != (n,):
+                raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+            object.__setattr__(self, name, arr)
+        dur = np.full(n, np.nan) if self.duration is None else self.duration
+        dur = np.asarray(dur, dtype=np.float64).reshape(-1)
+        if dur.shape != (n,):
+            raise ValueError(f"duration must have shape ({n},), got {dur.shape}")
+        object.__setattr__(self, "duration", dur)
+        for name in ("driver", "source", "range_source"):
+            seq = tuple(getattr(self, name))
+            if len(seq) != n:
+                raise ValueError(f"{name} must have {n} entries, got {len(seq)}")
+            object.__setattr__(self, name, seq)
+        for arr in (self.X, self.y, self.lane_width, self.timestamp, self.duration):
+            arr.setflags(write=False)
+
+    def rejection_reasons(self) -> dict[str, int]:
+        """Count of problems by kind among the rejected rows / lane changes."""
+        return dict(collections.Counter(p.kind for p in self.rejected).most_common())
+
+    def summary(self) -> dict:
+        """Counts for a report: read, unselected, used, rejected (with reasons), range sources."""
+        return {
+            "read": self.n_read,
+            "unselected": self.n_unselected,
+            "used": len(self),
+            "rejected": self.n_rejected,
+            "rejection_reasons": self.rejection_reasons(),
+            "range_source": dict(collections.Counter(self.range_source).most_common()),
+        }
+
+    def to_dataset(self, profile: str = "recorded") -> Dataset:
+        """The records as a :class:`planner.datasets.Dataset` whose ``y`` is the observed S_x.
+
+        ``a_lim`` is NaN (a driver has no known limit), ``lane_width`` is the median S_y, and
+        ``feasible`` is all True (the driver's own lane change lies inside its range).
+        """
+        if len(self) == 0:
+            raise ValueError("no usable records")
+        return Dataset(
+            profile=profile,
+            a_lim=float("nan"),
+            lane_width=float(np.median(self.lane_width)),
+            X=self.X.copy(),
+            y=self.y.copy(),
+            feasible=np.ones(len(self), dtype=bool),
+        )
+
+    @staticmethod
+    def concatenate(parts: Sequence[RecordSet]) -> RecordSet:
+        """One record set from several (e.g. one per file), counts summed."""
+        if not parts:
+            raise ValueError("nothing to concatenate")
+        return RecordSet(
+            X=np.concatenate([p.X for p in parts]),
+            y=np.concatenate([p.y for p in parts]),
+            lane_width=np.concatenate([p.lane_width for p in parts]),
+            timestamp=np.concatenate([p.timestamp for p in parts]),
+            driver=sum((p.driver for p in parts), ()),
+            source=sum((p.source for p in parts), ()),
+            range_source=sum((p.range_source for p in parts), ()),
+            n_read=sum(p.n_read for p in parts),
+            n_unselected=sum(p.n_unselected for p in parts),
+            rejected=sum((p.rejected for p in parts), ()),
+            n_rejected=sum(p.n_rejected for p in parts),
+            duration=np.concatenate([p.duration for p in parts]),
+        )
+
+    CSV_COLUMNS = (
+        "speed_mps",
+        "speed_kmh",
+        "sx_min",
+        "sx_max",
+        "sx",
+        "lane_width",
+        "driver",
+        "timestamp",
+        "duration",
+        "range_source",
+        "source",
+    )
+
+    def to_csv(self, path: str | os.PathLike[str]) -> None:
+        """Write the records in the CSV schema above (readable by :func:`read_records`),
+        atomically. Floats use repr() so a reload reproduces them exactly."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(self.CSV_COLUMNS)
+        for i in range(len(self)):
+            v, lo, hi = self.X[i].tolist()
+            ts = float(self.timestamp[i])
+            dur = float(self.duration[i])
+            w.writerow(
+                [
+                    repr(v),
+                    repr(mps_to_kmh(v)),
+                    repr(lo),
+                    repr(hi),
+                    repr(float(self.y[i])),
+                    repr(float(self.lane_width[i])),
+                    self.driver[i],
+                    "" if math.isnan(ts) else repr(ts),
+                    "" if math.isnan(dur) else repr(dur),
+                    self.range_source[i],
+                    self.source[i],
+                ]
+            )
+        atomic_write_text(path, buf.getvalue())
+
+
+# --------------------------------------------------------------------------------------------
+# CSV reading: one file is opened (_read_table), its header checked (_header_problems), and each
+# row checked (_RowReader.read) into a _Record or the problems that refuse it.
+
+
+def _number(text: str | None) -> tuple[float | None, str | None, str | None]:
+    """Parse one cell: (value, problem message, problem kind)."""
+    if text is None or text.strip() == "":
+        return None, "missing value", "missing value"
+    try:
+        v = float(text)
+    except ValueError:
+        return None, "not a number", "non-numeric"
+    if not math.isfinite(v):
+        return None, "not a finite number", "non-finite"
+    return v, None, None
+
+
+@dataclass(frozen=True)
+class CsvTable:
+    """The header (stripped) and the non-blank rows of one CSV file, each row with its line
+    number in the file (the header is line 1)."""
+
+    header: list[str]
+    rows: list[tuple[int, list[str]]]
+
+
+@dataclass(frozen=True)
+class _Record:
+    """One accepted row, in SI units."""
+
+    line: int
+    speed: float
+    sx_min: float
+    sx_max: float
+    sx: float
+    lane_width: float
+    timestamp: float
+    driver: str
+
+
+@dataclass
+class _FileResult:
+    """What reading one file gave: file-level problems (which cannot be skipped), the problems
+    of each checked row (an empty list for a good row), the accepted records and counts."""
+
+    problems: list[Problem] = field(default_factory=list)
+    checked: list[list[Problem]] = field(default_factory=list)
+    records: list[_Record] = field(default_factory=list)
+    n_rows: int = 0
+    n_unselected: int = 0
+    drivers_seen: set[str] = field(default_factory=set)
+
+
+def read_csv_table(path: Path, problems: list[Problem]) -> CsvTable | None:
+    """The file's header and rows; None (with a problem appended to ``problems``) if it is
+    missing, unreadable, empty or not CSV."""
+    name = str(path)
+    try:
+        fh = open(path, newline="", encoding="utf-8-sig")
+    except FileNotFoundError:
+        problems.append(Problem(name, None, None, None, "file not found", "file"))
+        return None
+    except OSError as exc:
+        problems.append(
+            Problem(name, None, None, None, f"cannot read file ({exc.strerror or exc})", "file")
+        )
+        return None
+    with fh:
+        try:
+            reader = csv.reader(fh)
+            header = next(reader, None)
+            if header is None:
+                problems.append(Problem(name, None, None, None, "empty file (no header)", "file"))
+                return None
+            rows = []
+            prev_line = reader.line_num
+            for fields in reader:
+                line = prev_line + 1
+                prev_line = reader.line_num
+                if fields and any(f.strip() for f in fields):  # blank lines are skipped
+                    rows.append((line, fields))
+        except (csv.Error, UnicodeDecodeError) as exc:
+            problems.append(
+                Problem(name, None, None, None, f"not a readable CSV file ({exc})", "file")
+            )
+            return None
+    return CsvTable([h.strip() for h in header], rows)
+
+
+def _header_problems(
+    name: str, header: list[str], driver: str | None, window: tuple[float, float] | None
+) -> list[Problem]:
+    """Duplicated or missing columns, including those a selection needs."""
+    out = [
+        Problem(name, None, d, None, "column appears more than once", "missing column")
+        for d in sorted({h for h in header if header.count(h) > 1})
+    ]
+    if not any(c in header for c in SPEED_COLUMNS):
+        out.append(
+            Problem(
+                name,
+                None,
+                "speed_kmh/speed_mps",
+                None,
+                "missing column: give speed_kmh (km/h) or speed_mps (m/s)",
+                "missing column",
+            )
+        )
+    out += [
+        Problem(name, None, c, None, "missing column", "missing column")
+        for c in RECORD_COLUMNS
+        if c not in header
+    ]
+    needs = (
+        (driver is not None, "driver", "missing column (needed to select a driver)"),
+        (window is not None, "timestamp", "missing column (needed for the time window)"),
+    )
+    out += [
+        Problem(name, None, c, None, msg, "missing column")
+        for wanted, c, msg in needs
+        if wanted and c not in header
+    ]
+    return out
+
+
+class _RowReader:
+    """Checks the rows of one file against the schema and the selection (driver, window)."""
+
+    def __init__(
+        self,
+        name: str,
+        header: list[str],
+        driver: str | None,
+        window: tuple[float, float] | None,
+        default_lane_width: float,
+    ) -> None:
+        self.name, self.header = name, header
+        self.col = {h: i for i, h in enumerate(header)}
+        self.driver, self.window = driver, window
+        self.default_lane_width = default_lane_width
+        self.speed_cols = [c for c in SPEED_COLUMNS if c in header]
+        numeric = (*self.speed_cols, *RECORD_COLUMNS)
+        self.numeric = (*numeric, "lane_width") if "lane_width" in self.col else numeric
+
+    def _cell(self, fields: list[str], c: str) -> str | None:
+        i = self.col[c]
+        return fields[i] if i < len(fields) else None
+
+    def selected(self, fields: list[str]) -> bool:
+        """Whether the row belongs to the selected driver (the window is checked per row)."""
+        return self.driver is None or (self._cell(fields, "driver") or "").strip() == self.driver
+
+    def read(self, line: int, fields: list[str]) -> tuple[_Record | None, list[Problem] | None]:
+        """(record, []) for a good row, (None, problems) for a bad one, (None, None) for a row
+        outside the time window."""
+        probs: list[Problem] = []
+
+        def bad(column: str | None, value: str | None, message: str, kind: str) -> None:
+            probs.append(Problem(self.name, f"row {line}", column, value, message, kind))
+
+        t = self._timestamp(fields, bad)
+        if t is None:
+            return None, None
+        if len(fields) != len(self.header):
+            n, m = len(fields), len(self.header)
+            bad(None, None, f"has {n} fields, the header has {m}", "field count")
+        values = self._numbers(fields, bad)
+        speed = self._speed(fields, values, bad)
+        lo, hi, sx = values.get("sx_min"), values.get("sx_max"), values.get("sx")
+        self._check_range(fields, lo, hi, sx, bad)
+        sy = values.get("lane_width", self.default_lane_width)
+        if sy <= 0:
+            bad("lane_width", self._cell(fields, "lane_width"), "must be > 0", "lane_width <= 0")
+        if probs:
+            return None, probs
+        drv = (self._cell(fields, "driver") or "").strip() if "driver" in self.col else ""
+        return _Record(line, speed, lo, hi, sx, sy, t, drv), probs
+
+    def _timestamp(self, fields: list[str], bad: Callable) -> float | None:
+        """The row's time (NaN when unknown); None when it lies outside the time window."""
+        raw = self._cell(fields, "timestamp") if "timestamp" in self.col else None
+        if self.window is None:
+            if raw is None or not raw.strip():
+                return float("nan")
+            try:
+                return parse_timestamp(raw)
+            except ValueError:
+                return float("nan")  # not used for selection; kept as unknown
+        try:
+            t = parse_timestamp(raw if raw is not None else "")
+        except ValueError:
+            bad("timestamp", raw, "not a timestamp (seconds or ISO 8601)", "bad timestamp")
+            return float("nan")
+        return t if self.window[0] <= t <= self.window[1] else None
+
+    def _numbers(self, fields: list[str], bad: Callable) -> dict[str, float]:
+        values = {}
+        for c in self.numeric:
+            raw = self._cell(fields, c)
+            if c == "lane_width" and (raw is None or raw.strip() == ""):
+                continue  # optional per row
+            v, msg, kind = _number(raw)
+            if msg:
+                bad(c, raw, msg, kind)
+            else:
+                values[c] = v
+        return values
+
+    def _speed(self, fields: list[str], values: dict[str, float], bad: Callable) -> float | None:
+        """V_s in m/s from speed_mps or speed_kmh (both must agree when both are given)."""
+        speed = None
+        if "speed_mps" in values:
+            speed = values["speed_mps"]
+            if speed <= 0:
+                bad("speed_mps", self._cell(fields, "speed_mps"), "speed must be > 0", "speed <= 0")
+                speed = None
+        if "speed_kmh" in values:
+            kmh = values["speed_kmh"]
+            raw = self._cell(fields, "speed_kmh")
+            if kmh <= 0:
+                bad("speed_kmh", raw, "speed must be > 0", "speed <= 0")
+            elif "speed_mps" in values and speed is not None:
+                if abs(kmh - mps_to_kmh(speed)) > _SPEED_AGREEMENT_KMH:
+                    msg = f"disagrees with speed_mps = {speed!r} m/s ({mps_to_kmh(speed):.3f} km/h)"
+                    bad("speed_kmh", raw, msg, "speed mismatch")
+            elif "speed_mps" not in self.col:
+                speed = kmh_to_mps(kmh)
+        return speed
+
+    def _check_range(self, fields: list[str], lo, hi, sx, bad: Callable) -> None:
+        cell = self._cell
+        if lo is not None and lo <= 0:
+            bad("sx_min", cell(fields, "sx_min"), "must be > 0", "sx_min <= 0")
+        if lo is not None and hi is not None and lo >= hi:
+            msg = f"must be < sx_max = {cell(fields, 'sx_max')}"
+            bad("sx_min", cell(fields, "sx_min"), msg, "sx_min >= sx_max")
+        elif sx is not None and lo is not None and hi is not None and not lo <= sx <= hi:
+            msg = f"outside [sx_min, sx_max] = [{cell(fields, 'sx_min')}, {cell(fields, 'sx_max')}]"
+            bad("sx", cell(fields, "sx"), msg, "sx outside range")
+
+
+def _read_one(
+    path: Path,
+    driver: str | None,
+    window: tuple[float, float] | None,
+    default_lane_width: float,
+) -> _FileResult:
+    """Read and check one CSV file (see :class:`_FileResult`)."""
+    result = _FileResult()
+    table = read_csv_table(path, result.problems)
+    if table is None:
+        return result
+    result.problems += _header_problems(str(path), table.header, driver, window)
+    if result.problems:
+        return result
+    reader = _RowReader(str(path), table.header, driver, window, default_lane_width)
+    result.n_rows = len(table.rows)
+    for line, fields in table.rows:
+        if not reader.selected(fields):
+            result.drivers_seen.add((reader._cell(fields, "driver") or "").strip())
+            result.n_unselected += 1
+            continue
+        record, probs = reader.read(line, fields)
+        if probs is None:
+            result.n_unselected += 1
+            continue
+        result.checked.append(probs)
+        if record is not None:
+            result.records.append(record)
+    return result
+
+
+def read_records(
+    paths: str | os.PathLike[str] | Iterable[str | os.PathLike[str]],
+    *,
+    driver: str | int | None = None,
+    time_window: Sequence[object] | None = None,
+    skip_invalid: bool = False,
+    lane_width: float = DEFAULT_LANE_WIDTH,
+) -> RecordSet:
+    """Read recorded lane changes from one or more CSV files (schema: module docstring).
+
+    Args:
+        paths: a CSV path or several.
+        driver: keep rows whose ``driver`` column equals this (compared as text).
+        time_window: ``(start, end)`` in seconds or ISO 8601; keep rows with start ≤ t ≤ end.
+        skip_invalid: drop invalid rows (reported in ``rejected``) instead of refusing the input.
+        lane_width: S_y (m) for rows without a ``lane_width`` value.
+
+    Raises:
+        RecordsError: listing every problem, one per line (in strict mode any problem; with
+            ``skip_invalid`` only problems with a file as a whole).
+    """
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    paths = [Path(p) for p in paths]
+    if not paths:
+        raise ValueError("paths: give at least one CSV file")
+    if not (math.isfinite(float(lane_width)) and float(lane_width) > 0):
+        raise ValueError(f"lane_width must be > 0, got {lane_width!r}")
+    window = parse_time_window(time_window)
+    drv = None if driver is None else str(driver).strip()
+
+    results = [(path, _read_one(path, drv, window, float(lane_width))) for path in paths]
+    file_problems = [p for _, r in results for p in r.problems]
+    row_problems = [p for _, r in results for probs in r.checked for p in probs]
+    if file_problems:
+        raise RecordsError(file_problems + row_problems)
+    if row_problems and not skip_invalid:
+        raise RecordsError(row_problems, hint=" (fix them, or skip such rows with --skip-invalid)")
+    n_read = sum(r.n_rows for _, r in results)
+    n_unselected = sum(r.n_unselected for _, r in results)
+    if n_read - n_unselected == 0:
+        seen = sorted(set().union(*(r.drivers_seen for _, r in results)))
+        raise ValueError(_nothing_selected(paths, drv, seen, window, time_window))
+    records = [(path, rec) for path, r in results for rec in r.records]
+    return RecordSet(
+        X=np.array([[r.speed, r.sx_min, r.sx_max] for _, r in records], dtype=np.float64).reshape(
+            -1, 3
+        ),
+        y=np.array([r.sx for _, r in records], dtype=np.float64),
+        lane_width=np.array([r.lane_width for _, r in records], dtype=np.float64),
+        timestamp=np.array([r.timestamp for _, r in records], dtype=np.float64),
+        driver=tuple(r.driver for _, r in records),
+        source=tuple(f"{p}: row {r.line}" for p, r in records),
+        range_source=("given",) * len(records),
+        n_read=n_read,
+        n_unselected=n_unselected,
+        rejected=tuple(row_problems),
+        n_rejected=sum(1 for _, r in results for probs in r.checked if probs),
+    )
+
+
+def _nothing_selected(
+    paths: list[Path],
+    driver: str | None,
+    seen: list[str],
+    window: tuple[float, float] | None,
+    time_window: Sequence[object] | None,
+) -> str:
+    """The message for files whose rows all belong to other drivers or times."""
+    what = []
+    if driver is not None:
+        listed = ", ".join(repr(d) for d in seen[:20]) + (", ..." if len(seen) > 20 else "")
+        what.append(f"driver {driver!r} (drivers present: {listed or 'none'})")
+    if window is not None:
+        what.append(f"time window {tuple(time_window)!r}")
+    sel = " for " + " and ".join(what) if what else ""
+    return f"no lane-change rows{sel} in {', '.join(str(p) for p in paths)}"
