@@ -29,7 +29,6 @@ MOVED = {
     "planner.personalize": "planner.personalization.workflow",
     "planner.personalize_report": "planner.personalization.report",
     "planner.synthetic_recordings": "planner.personalization.synthetic",
-    "planner.commands": "planner.cli",
 }
 """Old module → the module that holds its names now."""
 

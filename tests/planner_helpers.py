@@ -1,8 +1,10 @@
-"""Tiny planners trained once per test session (small data, few epochs: seconds, not minutes)."""
+"""Tiny planners for the tests (small data, few epochs: seconds, not minutes).
+
+The test session trains them once: ``tests/conftest.py`` wraps these builders in
+session-scoped fixtures (``splits``, ``tiny_stage1``, ``tiny_gated``).
+"""
 
 from __future__ import annotations
-
-import functools
 
 from planner.datasets import make_dataset
 from planner.training import TrainConfig, train_p_head, train_single_head
@@ -11,8 +13,8 @@ TINY = TrainConfig(max_epochs=40, patience=15, lr_patience=5)
 BASELINE_SOURCE = {"profile": "baseline", "n": 1500, "seed": 3, "split_seed": 0, "lane_width": 3.5}
 
 
-@functools.cache
-def splits(profile: str):
+def make_splits(profile: str):
+    """Train / validation / test splits of a small dataset of ``profile``."""
     if profile == "baseline":
         ds = make_dataset("baseline", n=BASELINE_SOURCE["n"], seed=BASELINE_SOURCE["seed"])
     else:
@@ -20,20 +22,18 @@ def splits(profile: str):
     return ds.split(0)
 
 
-@functools.cache
-def tiny_stage1():
+def train_tiny_stage1(splits):
     tr, va, te = splits("baseline")
     return train_single_head(
         tr, va, config=TINY, seed=0, progress=False, name="tiny-b1", test=te, source=BASELINE_SOURCE
     )
 
 
-@functools.cache
-def tiny_gated(profile: str = "comfort"):
+def train_tiny_gated(stage1, splits, profile: str):
     tr, va, te = splits(profile)
     _, bva, bte = splits("baseline")
     return train_p_head(
-        tiny_stage1(),
+        stage1,
         tr,
         va,
         bva,

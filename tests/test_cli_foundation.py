@@ -30,6 +30,7 @@ def test_bad_input_is_one_line(argv, needle, capsys):
     assert len(err) == 1 and needle in err[0]
 
 
+@pytest.mark.slow
 def test_datasets_command_writes_csv_and_png(tmp_path):
     out = tmp_path / "ds"
     fig = tmp_path / "fig2.png"

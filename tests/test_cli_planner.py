@@ -16,6 +16,7 @@ def trained(tmp_path_factory):
     return out, figs
 
 
+@pytest.mark.slow
 def test_train_writes_all_models_table_and_figures(trained, capsys):
     out, figs = trained
     names = {"planner-pcomf", "planner-pmobi", "benchmark-1", "benchmark-2", "benchmark-3"}

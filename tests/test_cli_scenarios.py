@@ -7,6 +7,7 @@ from lc_env.env import LaneChangeEnv
 from planner.cli import main
 
 
+@pytest.mark.slow
 def test_scenarios_command_writes_csv_and_png_matching_env_resets(tmp_path, capsys):
     out, fig = tmp_path / "sc.csv", tmp_path / "sc.png"
     argv = ["scenarios", "--traffic", "synthetic", "highway", "--n", "6", "--seed", "10"]

@@ -36,6 +36,7 @@ def _no_warnings(fn):
     assert [str(w.message) for w in caught] == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("safety_check", ["predict", "simulate"])
 def test_checkers_pass_without_warnings(safety_check):
     from gymnasium.utils.env_checker import check_env
@@ -67,6 +68,7 @@ def test_seeded_reset_reproduces_the_scenario():
         np.testing.assert_array_equal(getattr(s1.vehicles, name), getattr(s2.vehicles, name))
 
 
+@pytest.mark.slow
 def test_seeded_reset_reproduces_in_another_process():
     code = (
         "import gymnasium as gym;"
@@ -79,6 +81,7 @@ def test_seeded_reset_reproduces_in_another_process():
     assert out.stdout.split() == [obs.tobytes().hex(), str(info["resamples"])]
 
 
+@pytest.mark.slow
 def test_scenarios_are_consistent_with_the_gap_acceptance_model():
     env = _make(lane_width=3.2)
     speeds, resamples = [], 0

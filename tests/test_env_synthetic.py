@@ -24,6 +24,7 @@ def _no_warnings(fn):
     assert [str(w.message) for w in caught] == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("render_mode", [None, "rgb_array"])
 def test_gymnasium_check_env_passes_without_warnings(render_mode):
     from gymnasium.utils.env_checker import check_env
@@ -235,6 +236,7 @@ def test_vector_envs(mode):
         envs.close()
 
 
+@pytest.mark.slow
 def test_rgb_array_render_of_the_plan():
     env = _env(render_mode="rgb_array")
     env.reset(seed=0)

@@ -1,8 +1,11 @@
 import json
 
+import pytest
+
 from planner.cli import main
 
 
+@pytest.mark.slow
 def test_perf_harness_runs_on_tiny_sizes(tmp_path, capsys):
     out = tmp_path / "perf.json"
     assert (

@@ -49,6 +49,7 @@ def rmse(a, b):
     return float(np.sqrt(np.mean((np.asarray(a) - np.asarray(b)) ** 2)))
 
 
+@pytest.mark.slow
 def test_personalized_planner_follows_the_driver_where_the_data_lies(bench1, personalized):
     planner = load(personalized.out_dir)
     fast = synthetic_scenarios(1000, (80, 120), seed=11)
@@ -101,6 +102,7 @@ def test_outputs_and_report(personalized):
     assert (out / "gate_region.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_same_seed_same_planner(driver_csv, personalized, tmp_path):
     again = personalize_from_records(driver_csv, tmp_path / "again", base=BASE, train_config=SMALL)
     X = synthetic_scenarios(200, seed=3)
@@ -138,6 +140,7 @@ def test_cli_refuses_malformed_input_and_writes_nothing(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == [bad]  # no temporary directory left either
 
 
+@pytest.mark.slow
 def test_cli_skip_invalid_reports_rejections(driver_csv, tmp_path, capsys):
     data = tmp_path / "data.csv"
     text = driver_csv.read_text()
@@ -162,6 +165,7 @@ def test_cli_skip_invalid_reports_rejections(driver_csv, tmp_path, capsys):
     assert load(out).plan(25.0, 20.0, 200.0) >= 20.0
 
 
+@pytest.mark.slow
 def test_failed_run_leaves_the_earlier_result(personalized, monkeypatch, tmp_path):
     import shutil
 
@@ -183,6 +187,7 @@ def test_failed_run_leaves_the_earlier_result(personalized, monkeypatch, tmp_pat
     assert sorted(p.name for p in tmp_path.iterdir()) == ["kept"]
 
 
+@pytest.mark.slow
 def test_cli_highd_recording(tmp_path, capsys):
     """A highD-format recording: 60 cars, each changing lane once like the synthetic driver."""
     rng = np.random.default_rng(0)

@@ -5,7 +5,6 @@ import sys
 import gymnasium as gym
 import numpy as np
 import pytest
-from planner_helpers import splits, tiny_gated, tiny_stage1
 
 import planner
 from lc_env.actions import action_to_sx
@@ -21,8 +20,8 @@ def _random_inputs(n, seed=0):
 
 
 @pytest.mark.parametrize("which", ["gated", "single"])
-def test_output_always_inside_range(which):
-    p = tiny_gated("comfort") if which == "gated" else tiny_stage1()
+def test_output_always_inside_range(which, tiny_stage1, tiny_gated):
+    p = tiny_gated("comfort") if which == "gated" else tiny_stage1
     X = _random_inputs(3000)
     d = p.plan_details(X)
     assert ((d.sx >= X[:, 1]) & (d.sx <= X[:, 2])).all()
@@ -32,7 +31,7 @@ def test_output_always_inside_range(which):
     assert p.plan(*X[0]) == pytest.approx(d.sx[0], rel=1e-12)  # BLAS order may differ
 
 
-def test_gated_details_are_consistent():
+def test_gated_details_are_consistent(tiny_gated, splits):
     g = tiny_gated("comfort")
     X = splits("comfort")[1].X
     d = g.plan_details(X)
@@ -59,7 +58,7 @@ def test_gated_details_are_consistent():
         ([10.0, 0.0, 50.0], "sx_min must be > 0"),
     ],
 )
-def test_bad_input_is_refused(row, needle):
+def test_bad_input_is_refused(row, needle, tiny_gated):
     g = tiny_gated("comfort")
     with pytest.raises(ValueError, match=needle):
         g.plan(*row)
@@ -69,14 +68,14 @@ def test_bad_input_is_refused(row, needle):
             call(X)
 
 
-def test_bad_shapes_are_refused():
+def test_bad_shapes_are_refused(tiny_gated):
     g = tiny_gated("comfort")
     for bad in (np.zeros((4, 2)), np.zeros((2, 2, 3)), "fast"):
         with pytest.raises(ValueError, match="X must"):
             g.plan_batch(bad)
 
 
-def test_predict_single_and_batched():
+def test_predict_single_and_batched(tiny_gated, splits):
     g = tiny_gated("comfort")
     X = splits("comfort")[2].X[:7].astype(np.float32)
     act, state = g.predict(X, state="s", episode_start=np.ones(7, bool))
@@ -111,17 +110,17 @@ class _ToyLaneChangeEnv(gym.Env):
         return self._obs, -abs(sx - float(optimal_sx(v, lo, hi, 0.12 * 9.81))), True, False, {}
 
 
-def test_evaluate_policy_accepts_planner():
+def test_evaluate_policy_accepts_planner(tiny_stage1):
     from stable_baselines3.common.evaluation import evaluate_policy
 
     env = _ToyLaneChangeEnv()
     env.reset(seed=0)
-    mean, std = evaluate_policy(tiny_stage1(), env, n_eval_episodes=20, warn=False)
+    mean, std = evaluate_policy(tiny_stage1, env, n_eval_episodes=20, warn=False)
     assert np.isfinite(mean) and mean > -40  # far better than random actions (about -80)
 
 
-def test_save_load_round_trips_exactly(tmp_path):
-    for p in (tiny_gated("comfort"), tiny_stage1()):
+def test_save_load_round_trips_exactly(tmp_path, tiny_stage1, tiny_gated):
+    for p in (tiny_gated("comfort"), tiny_stage1):
         path = tmp_path / p.name
         p.save(path)
         q = planner.load(path)
@@ -144,7 +143,7 @@ def test_save_load_round_trips_exactly(tmp_path):
         assert planner.load(path).name == p.name
 
 
-def _corrupt(path, how):
+def _corrupt(path, how, tiny_stage1):
     w, m = path / "weights.safetensors", path / "planner.json"
     if how == "truncated":
         w.write_bytes(w.read_bytes()[:-100])
@@ -166,7 +165,7 @@ def _corrupt(path, how):
         m.write_text(json.dumps(meta))
     elif how == "other-weights":
         other = path.parent / "other"
-        tiny_stage1().save(other)
+        tiny_stage1.save(other)
         w.write_bytes((other / "weights.safetensors").read_bytes())
     elif how == "no-gate":
         meta = json.loads(m.read_text())
@@ -197,10 +196,10 @@ def _corrupt(path, how):
         ("tensors-not-a-map", "malformed artifact"),
     ],
 )
-def test_damaged_artifact_is_refused(tmp_path, how, needle):
+def test_damaged_artifact_is_refused(tmp_path, how, needle, tiny_gated, tiny_stage1):
     path = tmp_path / "m"
     tiny_gated("comfort").save(path)
-    _corrupt(path, how)
+    _corrupt(path, how, tiny_stage1)
     with pytest.raises(ValueError, match=needle):
         load(path)
 
@@ -213,11 +212,11 @@ def test_load_refuses_non_artifacts(tmp_path):
         load(tmp_path / "empty")
 
 
-def test_load_pretrained_names_and_extension_point(tmp_path):
+def test_load_pretrained_names_and_extension_point(tmp_path, tiny_stage1):
     with pytest.raises(ValueError, match="available: .*planner-pcomf.*benchmark-3"):
         load_pretrained("no-such-model")
     path = tmp_path / "mine"
-    tiny_stage1().save(path)
+    tiny_stage1.save(path)
     register_pretrained("test-tiny", lambda name: load(path))
     try:
         assert load_pretrained("test-tiny").name == "tiny-b1"
@@ -228,7 +227,7 @@ def test_load_pretrained_names_and_extension_point(tmp_path):
         unregister_pretrained("test-tiny")
 
 
-def test_planning_from_an_artifact_imports_no_torch_or_sklearn(tmp_path):
+def test_planning_from_an_artifact_imports_no_torch_or_sklearn(tmp_path, tiny_gated):
     path = tmp_path / "m"
     tiny_gated("comfort").save(path)
     code = (

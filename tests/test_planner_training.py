@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 import torch
-from planner_helpers import BASELINE_SOURCE, TINY, splits, tiny_gated, tiny_stage1
+from planner_helpers import BASELINE_SOURCE, TINY
 
 from planner.catalog import load
 from planner.datasets import Dataset
@@ -17,8 +17,8 @@ from planner.training import (
 from planner.training.model import DualHeadMLP
 
 
-def test_small_data_training_converges():
-    s1 = tiny_stage1()
+def test_small_data_training_converges(tiny_stage1, tiny_gated, splits):
+    s1 = tiny_stage1
     report = s1.metadata["stages"]["stage1"]
     assert report["best_val_loss"] < 0.05 * report["val_loss"][0]
     _, va, _ = splits("baseline")
@@ -29,8 +29,8 @@ def test_small_data_training_converges():
     assert m["P"]["rmse"] < m["B"]["rmse"]  # the P head learned the comfort labels
 
 
-def test_stage2_keeps_backbone_and_b_head_bit_identical():
-    s1, g = tiny_stage1(), tiny_gated("comfort")
+def test_stage2_keeps_backbone_and_b_head_bit_identical(tiny_stage1, tiny_gated):
+    s1, g = tiny_stage1, tiny_gated("comfort")
     for k, v in s1.weights.items():
         assert g.weights[k].tobytes() == v.tobytes(), k
     assert any(k.startswith("head_p.") for k in g.weights)
@@ -38,7 +38,7 @@ def test_stage2_keeps_backbone_and_b_head_bit_identical():
     assert g.yj_b.to_dict() == s1.target.to_dict()
 
 
-def test_numpy_path_equals_torch():
+def test_numpy_path_equals_torch(tiny_gated, splits):
     g = tiny_gated("comfort")
     X = splits("comfort")[2].X
     net = DualHeadMLP.from_numpy(g.weights).double().eval()
@@ -57,19 +57,19 @@ def test_numpy_path_equals_torch():
     np.testing.assert_allclose(raw_b, g.yj_b.inverse_transform(yb32.double().numpy()), atol=1e-3)
 
 
-def test_hidden_p_head_option():
+def test_hidden_p_head_option(tiny_stage1, splits):
     tr, va, _ = splits("mobility")
     _, bva, _ = splits("baseline")
     from planner.training import train_p_head
 
     cfg = TrainConfig(max_epochs=5, patience=5, p_hidden=8)
-    g = train_p_head(tiny_stage1(), tr, va, bva, config=cfg, progress=False)
+    g = train_p_head(tiny_stage1, tr, va, bva, config=cfg, progress=False)
     assert g.weights["head_p.0.weight"].shape == (8, 16)
     assert g.weights["head_p.2.weight"].shape == (1, 8)
     assert np.isfinite(g.plan_batch(va.X)).all()
 
 
-def test_same_seed_same_weights_other_seed_differs():
+def test_same_seed_same_weights_other_seed_differs(splits):
     tr, va, _ = splits("mobility")
     cfg = TrainConfig(max_epochs=3, patience=3)
     a = train_single_head(tr, va, config=cfg, seed=7, progress=False)
@@ -80,7 +80,7 @@ def test_same_seed_same_weights_other_seed_differs():
     assert not all(np.array_equal(a.weights[k], c.weights[k]) for k in a.weights)
 
 
-def test_training_leaves_torch_global_state_alone():
+def test_training_leaves_torch_global_state_alone(splits):
     threads = torch.get_num_threads()
     state = torch.random.get_rng_state()
     tr, va, _ = splits("mobility")
@@ -97,7 +97,7 @@ def _recorded(ds: Dataset, n: int, seed: int) -> Dataset:
     return Dataset("recorded", float("nan"), sub.lane_width, sub.X, y, np.ones(n, bool))
 
 
-def test_personalize_reuses_base_and_regenerates_baseline_val(tmp_path):
+def test_personalize_reuses_base_and_regenerates_baseline_val(tmp_path, tiny_gated, splits):
     base = tiny_gated("comfort")
     tr, va, _ = splits("comfort")
     train, val = _recorded(tr, 120, 0), _recorded(va, 30, 1)
@@ -122,17 +122,17 @@ def test_personalize_reuses_base_and_regenerates_baseline_val(tmp_path):
     assert np.array_equal(q.plan_batch(va.X), p.plan_batch(va.X))
 
 
-def test_personalize_refuses_too_little_data():
+def test_personalize_refuses_too_little_data(tiny_stage1, tiny_gated, splits):
     base = tiny_gated("comfort")
     tr, va, _ = splits("comfort")
     with pytest.raises(ValueError, match="train has"):
         personalize(base, tr.subset(np.arange(MIN_TRAIN_RECORDS - 1)), va, progress=False)
     with pytest.raises(ValueError, match="baseline_val"):
-        personalize(tiny_stage1_without_source(), tr, va, progress=False)
+        personalize(tiny_stage1_without_source(tiny_stage1), tr, va, progress=False)
 
 
-def tiny_stage1_without_source():
-    s1 = tiny_stage1()
+def tiny_stage1_without_source(tiny_stage1):
+    s1 = tiny_stage1
     return type(s1)(s1.input_scaler, s1.target, dict(s1.weights), {"name": "no-source"})
 
 
@@ -169,6 +169,6 @@ def test_train_config_refuses_bad_values(kwargs, needle):
         TrainConfig(**kwargs)
 
 
-def test_config_round_trips():
+def test_config_round_trips(tiny_stage1):
     assert TrainConfig.from_dict(TINY.to_dict()) == TINY
-    assert isinstance(YeoJohnson.from_dict(tiny_stage1().target.to_dict()), YeoJohnson)
+    assert isinstance(YeoJohnson.from_dict(tiny_stage1.target.to_dict()), YeoJohnson)

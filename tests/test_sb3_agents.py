@@ -50,6 +50,7 @@ def _in_action_space(env, action) -> bool:
     return env.action_space.contains(np.asarray(action, dtype=np.float32).reshape(1))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
 def test_tiny_training_end_to_end(algo):
     result = tiny_run(algo)
@@ -67,6 +68,7 @@ def test_tiny_training_end_to_end(algo):
     assert state is None and _in_action_space(env, action)
 
 
+@pytest.mark.slow
 def test_same_seed_same_agent():
     a = tiny_run("sac", 0).model.predict(X_SMALL.astype(np.float32))[0]
     b = train(Args(profile="mobility", algo="sac", seed=0, **TINY)).model.predict(
@@ -75,6 +77,7 @@ def test_same_seed_same_agent():
     np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_artifact_round_trip_and_checks(tmp_path):
     out = tmp_path / "agent"
     result = train(Args(profile="comfort", algo="ppo", out=str(out), **TINY))
@@ -133,6 +136,7 @@ def test_vecnormalize_statistics_are_folded_into_the_policy():
     np.testing.assert_allclose(model.predict(obs, deterministic=True)[0], expected, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_vecnormalize_training_yields_a_raw_observation_model():
     result = tiny_run("sac", 0, obs_norm="vecnormalize")
     extractor = result.model.policy.actor.features_extractor
@@ -141,6 +145,7 @@ def test_vecnormalize_training_yields_a_raw_observation_model():
     assert np.isfinite(result.metadata["yardstick"]["mean_abs_sx_error"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("vec_env", ["subproc", "gym-async"])
 def test_subprocess_vector_envs_train(vec_env):
     result = train(Args(profile="baseline", vec_env=vec_env, **{**TINY, "timesteps": 200}))
@@ -168,13 +173,11 @@ def test_gym_make_vec_async_adapter_steps():
         GymnasiumVecEnv(plain)
 
 
-def test_evaluate_policy_on_a_planner():
+def test_evaluate_policy_on_a_planner(request):
     if (PRETRAINED_DIR / "planner-pcomf").is_dir():
         planner = load_pretrained("planner-pcomf")
     else:  # a checkout without the shipped planners
-        from planner_helpers import tiny_gated
-
-        planner = tiny_gated("comfort")
+        planner = request.getfixturevalue("tiny_gated")("comfort")
     env = Monitor(gym.make("LaneChange-v0", profile="comfort"))  # default: highway traffic
     env.reset(seed=0)
     mean, std = evaluate_policy(planner, env, n_eval_episodes=5)
@@ -246,6 +249,7 @@ def test_cli_bad_input_is_one_line(capsys, monkeypatch, tmp_path):
     assert "lc-planner[tensorboard]" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl-zoo3 not installed")
 @pytest.mark.parametrize(
     "algo, conf",

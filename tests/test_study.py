@@ -154,3 +154,17 @@ def test_cli_runs(capsys, tmp_path):
                  "--out", str(tmp_path / "cli"), "--no-progress", "--no-figures"]) == 0  # fmt: skip
     out = capsys.readouterr().out
     assert "| benchmark-2 | comfort |" in out and "Paper" in out
+
+
+@pytest.mark.slow
+def test_paper_figures_are_regenerated(tmp_path):
+    # Figs. 2 and 3 from the shipped gated planners' own recorded data sources.
+    from planner.catalog import SHIPPED
+
+    if not SHIPPED["planner-pcomf"].path.is_dir():
+        pytest.skip("the shipped planners are not in this checkout")
+    out = tmp_path / "run"
+    argv = ["benchmark", "--episodes", "5", "--policies", "oracle-comfort", "--paper-figures"]
+    assert main([*argv, "--no-figures", "--no-progress", "--out", str(out)]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"fig2_datasets.png", "fig3_planner-pcomf.png", "fig3_planner-pmobi.png"} <= names

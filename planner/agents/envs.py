@@ -18,6 +18,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
@@ -137,8 +138,6 @@ def make_training_env(
         env_kwargs: ``gym.make`` keywords (``traffic``, ``profile``, ``lane_width``, ...).
         vec_env: one of :data:`VEC_ENVS`.
     """
-    from stable_baselines3.common.env_util import make_vec_env
-
     if vec_env not in VEC_ENVS:
         raise ValueError(f"vec_env must be one of {', '.join(VEC_ENVS)}, got {vec_env!r}")
     if vec_env == "gym-async":

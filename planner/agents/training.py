@@ -24,12 +24,15 @@ and ``gamma`` has no effect (set to 0 to say so). torch runs on ``threads`` CPU 
 
 from __future__ import annotations
 
+import importlib.util
 import time
 import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
+import gymnasium
 import numpy as np
+import stable_baselines3
 import torch
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.noise import NormalActionNoise
@@ -98,9 +101,6 @@ def _build_model(args: Args, venv: Any) -> Any:
 
 
 def _library_versions() -> dict[str, str]:
-    import gymnasium
-    import stable_baselines3
-
     return {
         "stable_baselines3": stable_baselines3.__version__,
         "torch": torch.__version__,
@@ -110,8 +110,6 @@ def _library_versions() -> dict[str, str]:
 
 
 def _check_optional_packages(args: Args) -> None:
-    import importlib.util
-
     if args.tensorboard is not None and importlib.util.find_spec("tensorboard") is None:
         raise ValueError(
             "--tensorboard needs the tensorboard package: pip install 'lc-planner[tensorboard]'"

@@ -12,6 +12,7 @@ import numpy as np
 
 from lc_env.constants import REPRESENTATIVE_CASE
 from lc_env.trajectory import sample_trajectory
+from planner.catalog import load_pretrained
 from planner.datasets import make_dataset, splits_from_source
 from planner.evaluation.policies import Policy
 from planner.plotting import plot_datasets, plot_training, pyplot, save_figure
@@ -118,11 +119,9 @@ def plot_paper_figures(out_dir: str | os.PathLike[str], lane_width: float) -> li
 
 def _plot_gate_figures(out: Path) -> list[Path]:
     """Fig. 3 of each shipped gated planner, on the validation splits its artifact records."""
-    import planner
-
     paths = []
     for name in ("planner-pcomf", "planner-pmobi"):
-        model = planner.load_pretrained(name)
+        model = load_pretrained(name)
         baseline_val = splits_from_source(model.metadata["baseline_source"])[1]
         personal_val = splits_from_source(model.metadata["source"])[1]
         path = out / f"fig3_{name}.png"

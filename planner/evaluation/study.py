@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm.auto import tqdm
 
 import lc_env
 import planner
@@ -90,8 +91,6 @@ def episode_seeds(seed: int, n: int) -> np.ndarray:
 def _progress(iterable, args: StudyArgs, **kw):
     if not args.progress:
         return iterable
-    from tqdm.auto import tqdm
-
     return tqdm(iterable, **kw)
 
 

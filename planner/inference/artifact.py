@@ -26,6 +26,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from safetensors.numpy import load as st_load
+from safetensors.numpy import save as st_save
 
 from planner.io import (
     atomic_directory,
@@ -81,8 +83,6 @@ def write_planner_artifact(
 ) -> None:
     """Write an artifact of ``kind`` to directory ``path`` atomically (an earlier artifact at
     ``path`` survives a failure). ``fields`` are stored in the given order after the weights."""
-    from safetensors.numpy import save as st_save
-
     tensors = {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in weights.items()}
     blob = st_save(tensors)
     meta: dict[str, Any] = {
@@ -111,8 +111,6 @@ def artifact_directory(path: str | os.PathLike[str]) -> Path:
 
 def read_planner_artifact(path: str | os.PathLike[str]) -> ArtifactContents:
     """Read and check the planner artifact at ``path`` (a directory, or its ``planner.json``)."""
-    from safetensors.numpy import load as st_load
-
     p = artifact_directory(path)
     if not p.exists():
         raise ValueError(f"path: no planner artifact at {str(p)!r}")

@@ -24,12 +24,23 @@ import platform
 import subprocess
 import sys
 import textwrap
+import time
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from lc_env.constants import REPRESENTATIVE_CASE
+from planner.catalog import load_pretrained
+from planner.datasets import off_grid_scenarios
+from planner.oracle import exhaustive_search, optimal_sx
+from planner.perf.env_speed import (
+    episode_runner,
+    highway_fast_reset_timing,
+    highway_timing,
+    synthetic_timing,
+)
 from planner.perf.timing import Timing, measure, per_call_ns
 
 __all__ = ["PerfArgs", "run_perf"]
@@ -80,11 +91,7 @@ def _timing_row(t: Timing) -> dict[str, float]:
 
 def measure_planning(args: PerfArgs) -> dict[str, Any]:
     """``plan_batch`` vs exhaustive search and closed form; single ``plan()`` vs one search."""
-    import planner
-    from planner.datasets import off_grid_scenarios
-    from planner.oracle import exhaustive_search, optimal_sx
-
-    model = planner.load_pretrained(args.model)
+    model = load_pretrained(args.model)
     a_lim = float(model.metadata.get("a_lim") or 0.03 * 9.81)
     X = off_grid_scenarios(args.scenarios, args.seed)
     v, lo, hi = X[:, 0], X[:, 1], X[:, 2]
@@ -131,8 +138,6 @@ def measure_planning(args: PerfArgs) -> dict[str, Any]:
 
 def measure_env(args: PerfArgs) -> dict[str, Any]:
     """Episodes per second of ``LaneChange-v0`` and resets per second of raw highway-fast-v0."""
-    from planner.perf.env_speed import highway_fast_reset_timing, highway_timing, synthetic_timing
-
     out: dict[str, Any] = {
         "synthetic": _timing_row(synthetic_timing(args.synthetic_episodes, args.repeat)),
         "highway_fast_v0_reset": _timing_row(
@@ -153,11 +158,6 @@ def measure_env(args: PerfArgs) -> dict[str, Any]:
 
 def measure_vector(args: PerfArgs) -> dict[str, Any]:
     """Highway episodes/s: one process vs ``gym.make_vec(..., "async")`` with 2 workers."""
-    import gymnasium as gym
-
-    import lc_env  # noqa: F401
-    from planner.perf.env_speed import episode_runner
-
     out: dict[str, Any] = {}
     for traffic in ("synthetic", "highway"):
         n_single = args.vector_steps * (50 if traffic == "synthetic" else 2)
@@ -217,8 +217,6 @@ _STARTUP = textwrap.dedent(
 
 def measure_startup(args: PerfArgs) -> dict[str, Any]:
     """A fresh interpreter: import planner, load the shipped model, plan once (median of runs)."""
-    import time
-
     runs = []
     for _ in range(args.repeat):
         t0 = time.perf_counter()
@@ -249,9 +247,7 @@ def measure_startup(args: PerfArgs) -> dict[str, Any]:
 
 def measure_training(args: PerfArgs) -> dict[str, Any]:
     """Train all five models at paper settings (seed 0, as shipped) and time each stage."""
-    import time
-
-    from planner.training import train_models
+    from planner.training import train_models  # torch: only when training is measured
 
     t0 = time.perf_counter()
     models = train_models(seed=args.seed, progress=True)

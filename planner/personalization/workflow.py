@@ -276,9 +276,6 @@ def min_records(split: Sequence[float] = (0.8, 0.1, 0.1)) -> int:
     """Fewest usable records for ``split``: enough to train the P head, fit the gate and hold
     some out (:data:`planner.training.MIN_TRAIN_RECORDS`,
     :data:`planner.training.gate.MIN_GATE_RECORDS`, :data:`MIN_HELD_OUT`)."""
-    from planner.training import MIN_TRAIN_RECORDS
-    from planner.training.gate import MIN_GATE_RECORDS
-
     for n in range(1, 1_000_000):
         tr, va, te = _split_sizes(n, split)
         if tr >= MIN_TRAIN_RECORDS and va >= MIN_GATE_RECORDS and te >= MIN_HELD_OUT:

@@ -69,12 +69,6 @@ class DualHeadMLP(nn.Module):
         """ŷ_B in the B domain's transformed scale, shape (N,)."""
         return self.head_b(self.features(x)).squeeze(-1)
 
-    def forward_p(self, x: torch.Tensor) -> torch.Tensor:
-        """ŷ_P in the P domain's transformed scale, shape (N,)."""
-        if self.head_p is None:
-            raise ValueError("this network has no P head")
-        return self.head_p(self.features(x)).squeeze(-1)
-
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
         h = self.features(x)
         yp = self.head_p(h).squeeze(-1) if self.head_p is not None else None

@@ -1,0 +1,106 @@
+"""One catalog of names: shipped models, their kind and profile, and the two loaders."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import planner
+from planner import catalog
+from planner.evaluation.config import DEFAULT_POLICIES, own_profile
+from planner.inference import GatedPlanner, SingleHeadPlanner
+
+
+def test_every_shipped_name_has_a_kind_a_profile_and_a_directory():
+    assert list(catalog.SHIPPED)[:5] == list(catalog.SHIPPED_PLANNERS)
+    for name, e in catalog.SHIPPED.items():
+        assert e.name == name and e.kind in catalog.KINDS and e.profile in planner_profiles()
+        assert e.path == catalog.PRETRAINED_DIR / name
+        assert e.reproduce.startswith("lc-planner ")
+    assert catalog.shipped_names("sb3") == ("sb3-baseline", "sb3-comfort", "sb3-mobility")
+    assert catalog.entry("planner-pmobi").profile == "mobility"
+    with pytest.raises(ValueError, match="shipped: planner-pcomf"):
+        catalog.entry("planner-x")
+
+
+def planner_profiles():
+    from lc_env.profiles import PROFILES
+
+    return PROFILES
+
+
+def test_the_study_reads_its_names_and_profiles_from_the_catalog():
+    assert DEFAULT_POLICIES == (
+        "oracle-baseline", "oracle-comfort", "oracle-mobility", "benchmark-1", "benchmark-2",
+        "benchmark-3", "planner-pcomf", "planner-pmobi", "sb3-baseline", "sb3-comfort",
+        "sb3-mobility",
+    )  # fmt: skip
+    assert own_profile("oracle-comfort") == "comfort"
+    assert own_profile("benchmark-3") == "mobility"
+    assert own_profile("my_module:Thing") is None
+
+
+@pytest.mark.parametrize("name", catalog.SHIPPED_PLANNERS)
+def test_shipped_planners_are_policies(name):
+    if not catalog.SHIPPED[name].path.is_dir():
+        pytest.skip(f"{name} is not shipped in this checkout")
+    p = planner.load_pretrained(name)
+    assert isinstance(p, planner.Policy) and p.name == name
+    expected = GatedPlanner if catalog.SHIPPED[name].kind == "gated" else SingleHeadPlanner
+    assert isinstance(p, expected)
+    sx = p.plan(25.0, 30.0, 200.0)
+    assert 30.0 <= sx <= 200.0
+    assert p.plan_batch(np.array([[25.0, 30.0, 200.0]]))[0] == sx
+
+
+@pytest.mark.slow
+def test_a_shipped_agent_is_a_policy_too():
+    name = "sb3-comfort"
+    if not catalog.SHIPPED[name].path.is_dir():
+        pytest.skip(f"{name} is not shipped in this checkout")
+    agent = planner.load_pretrained(name)
+    assert isinstance(agent, planner.Policy) and agent.name == name
+    X = np.array([[25.0, 30.0, 200.0], [12.0, 10.0, 60.0]])
+    sx = agent.plan_batch(X)
+    assert ((sx >= X[:, 1]) & (sx <= X[:, 2])).all()
+    assert agent.plan(*X[0]) == sx[0]
+    assert planner.load(catalog.SHIPPED[name].path).name == name  # load() reads agent.json
+
+
+def test_load_dispatches_by_the_artifact_json(tmp_path, tiny_stage1):
+    tiny_stage1.save(tmp_path / "p")
+    assert isinstance(planner.load(tmp_path / "p"), SingleHeadPlanner)
+    assert isinstance(planner.load(tmp_path / "p" / "planner.json"), SingleHeadPlanner)
+    (tmp_path / "q").mkdir()
+    with pytest.raises(ValueError, match="planner.json is missing .*agent.json is missing"):
+        planner.load(tmp_path / "q")
+
+
+def test_a_missing_shipped_model_says_how_to_rebuild_it(monkeypatch, tmp_path):
+    monkeypatch.setattr(catalog, "PRETRAINED_DIR", tmp_path)
+    with pytest.raises(
+        ValueError, match="not installed .*lc-planner train-agent --profile comfort"
+    ):
+        planner.load_pretrained("sb3-comfort")
+
+
+def test_resolve_planner_takes_objects_names_and_paths(tmp_path, tiny_stage1):
+    assert catalog.resolve_planner(tiny_stage1) is tiny_stage1
+    tiny_stage1.save(tmp_path / "p")
+    assert catalog.resolve_planner(str(tmp_path / "p")).name == "tiny-b1"
+    with pytest.raises(ValueError, match="base: 'nowhere' is neither a shipped planner"):
+        catalog.resolve_planner("nowhere")
+    with pytest.raises(ValueError, match="base must be a planner name"):
+        catalog.resolve_planner(3.5)
+
+
+def test_registered_names_come_after_the_shipped_ones(tiny_stage1):
+    catalog.register_pretrained("mine", lambda name: tiny_stage1)
+    try:
+        assert catalog.available_pretrained()[-1] == "mine"
+        assert planner.load_pretrained("mine") is tiny_stage1
+        with pytest.raises(ValueError, match="registered already"):
+            catalog.register_pretrained("benchmark-1", lambda name: tiny_stage1)
+    finally:
+        catalog.unregister_pretrained("mine")
+    assert "mine" not in catalog.available_pretrained()

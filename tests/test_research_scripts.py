@@ -1,0 +1,93 @@
+"""Every research script of benchmarks/research/ runs, on tiny sizes (a smoke test each)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from scripts import RESEARCH, ROOT, load_script
+
+from planner.catalog import SHIPPED
+
+pytestmark = pytest.mark.slow
+
+SCRIPTS = sorted(p.stem for p in RESEARCH.glob("*.py"))
+
+
+def test_every_script_has_a_typed_args_and_a_main():
+    assert len(SCRIPTS) == 8
+    for name in SCRIPTS:
+        module = load_script(name)
+        assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
+
+
+def test_closed_loop(capsys):
+    assert load_script("closed_loop").main(["--n", "2"]) == 0
+    assert "simulate" in capsys.readouterr().out
+
+
+def test_planner_targets(tmp_path, capsys):
+    if not SHIPPED["benchmark-1"].path.is_dir():
+        pytest.skip("the shipped planners are not in this checkout")
+    out = tmp_path / "t.json"
+    assert load_script("planner_targets").main(["--n-random", "200", "--json", str(out)]) == 0
+    assert "Benchmark 1 vs oracle" in capsys.readouterr().out
+    assert json.loads(out.read_text())["n_random"] == 200
+
+
+def test_planner_training_speed(capsys):
+    argv = ["--epochs", "1", "--threads", "1", "--rows", "200"]
+    assert load_script("planner_training_speed").main(argv) == 0
+    assert "threads 1:" in capsys.readouterr().out
+
+
+def test_personalize_synthetic(tmp_path, capsys):
+    out = tmp_path / "p.json"
+    argv = ["--n", "60", "--seeds", "0", "--eval-n", "50", "--max-epochs", "20", "--json", str(out)]
+    assert load_script("personalize_synthetic").main(argv) == 0
+    assert "held-out records" in capsys.readouterr().out
+    assert "data (80-120 km/h)" in json.loads(out.read_text())["summary"]
+
+
+def test_compare_sb3_renders_and_trains(tmp_path):
+    script = load_script("compare_sb3")
+    rows = str(ROOT / "benchmarks" / "results" / "sb3_comparison.json")
+    assert script.main(["--from-json", rows, "--out", str(tmp_path / "r")]) == 0
+    assert "study `main`" in (tmp_path / "r.md").read_text()
+    argv = ["--study", "seeds", "--profiles", "comfort", "--timesteps", "1100"]
+    assert script.main([*argv, "--out", str(tmp_path / "s")]) == 0
+    assert len(json.loads((tmp_path / "s.json").read_text())) == 3
+    assert not (tmp_path / "s.partial.json").exists()
+
+
+def test_sb3_report(tmp_path):
+    if not SHIPPED["sb3-comfort"].path.is_dir():
+        pytest.skip("the shipped agents are not in this checkout")
+    argv = ["--agents", str(SHIPPED["sb3-comfort"].path), "--out", str(tmp_path / "a")]
+    assert load_script("sb3_report").main([*argv, "--figure", str(tmp_path / "c.png")]) == 0
+    assert json.loads((tmp_path / "a.json").read_text())[0]["name"] == "sb3-comfort"
+    assert (tmp_path / "c.png").stat().st_size > 0
+
+
+def test_zoo_yardstick_on_a_run_laid_out_like_the_zoos(tmp_path, capsys):
+    from planner.agents.config import Args
+    from planner.agents.training import train
+
+    tiny = Args(timesteps=300, learning_starts=100, eval_freq=150, eval_episodes=10, progress=False)
+    run = tmp_path / "td3" / "LaneChange-v0_1"
+    run.mkdir(parents=True)
+    train(tiny).model.save(run / "LaneChange-v0.zip")
+    assert load_script("zoo_yardstick").main(["--run", str(run), "--algo", "td3"]) == 0
+    assert "mean_abs_sx_error" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="no LaneChange-v0.zip"):
+        load_script("zoo_yardstick").main(["--run", str(tmp_path)])
+
+
+def test_render_frames(tmp_path):
+    argv = ["--out", str(tmp_path), "--highway-seed", "11"]
+    assert load_script("render_frames").main(argv) == 0
+    assert {p.name for p in Path(tmp_path).glob("*.png")} == {
+        "highway_frame.png",
+        "synthetic_frame.png",
+    }
