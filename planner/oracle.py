@@ -21,7 +21,7 @@ import numpy as np
 
 from lc_env.optimum import optimal_sx, optimal_sx_with_feasibility, scenario_arrays, within_limit
 from lc_env.trajectory import DEFAULT_LANE_WIDTH, duration, peak_lateral_accel
-from lc_env.validation import require_positive
+from lc_env.validation import require_int, require_positive
 
 __all__ = ["optimal_sx", "optimal_sx_with_feasibility", "exhaustive_search", "MAX_CANDIDATES"]
 
@@ -69,9 +69,7 @@ def exhaustive_search(
             scenario (naming ``sx_min``, ``sx_max`` and ``resolution``).
     """
     res = float(require_positive("resolution", resolution))
-    if isinstance(chunk_size, bool) or int(chunk_size) < 1:
-        raise ValueError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
-    chunk = int(chunk_size)
+    chunk = require_int("chunk_size", chunk_size, minimum=1)
     v, lo, hi, a, s = scenario_arrays(speed, sx_min, sx_max, a_lim, sy)
     shape = v.shape
     v, lo, hi, a, s = (arr.ravel() for arr in (v, lo, hi, a, s))

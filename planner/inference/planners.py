@@ -237,7 +237,7 @@ class SingleHeadPlanner(_PlannerBase):
     Attributes:
         input_scaler: the robust scaler of eq. (13).
         target: the Yeo–Johnson transform of its training targets.
-        weights: float32 arrays ``backbone.*`` and ``head_b.*`` (see :mod:`planner.model`).
+        weights: float32 arrays ``backbone.*`` and ``head_b.*`` (see :mod:`planner.training.model`).
         metadata: JSON-ready provenance (name, data, training config, metrics).
     """
 

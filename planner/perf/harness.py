@@ -32,6 +32,7 @@ import gymnasium as gym
 import numpy as np
 
 from lc_env.constants import REPRESENTATIVE_CASE
+from lc_env.validation import require_int
 from planner.catalog import load_pretrained
 from planner.datasets import off_grid_scenarios
 from planner.oracle import exhaustive_search, optimal_sx
@@ -74,9 +75,7 @@ class PerfArgs:
     def __post_init__(self) -> None:
         for name in ("scenarios", "single_calls", "synthetic_episodes", "highway_episodes",
                      "simulate_episodes", "vector_steps", "repeat"):  # fmt: skip
-            v = getattr(self, name)
-            if not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+            require_int(name, getattr(self, name), minimum=1)
 
     @classmethod
     def quick(cls, **kw: Any) -> PerfArgs:

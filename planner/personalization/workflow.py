@@ -18,7 +18,7 @@ Pipeline of :func:`personalize_from_records`:
    gate is fitted on the personal validation rows and on baseline validation rows; the base's
    baseline validation split has 2,572 rows, which would outvote a driver's few dozen in the
    logistic regression and keep the P head off even where the driver's data lies (measured:
-   the P head was then used on 0 % of fast-road scenarios, README). By default
+   the P head was then used on 0 % of fast-road scenarios, docs/personalization.md). By default
    (``baseline_rows="2x"``) the gate therefore sees a seeded random subsample of the baseline
    validation split twice the size of the personal validation split: the baseline rows cover
    the whole (V_s, width) domain, so away from the driver's data they alone decide (B), while
@@ -100,14 +100,8 @@ class PersonalizeConfig:
     baseline_rows: int | str = "2x"
 
     def __post_init__(self) -> None:
-        if self.p_head not in P_HEADS:
-            raise ValueError(f"p_head must be one of {', '.join(P_HEADS)}, got {self.p_head!r}")
-        if (
-            isinstance(self.p_hidden, bool)
-            or not isinstance(self.p_hidden, int)
-            or self.p_hidden < 1
-        ):
-            raise ValueError(f"p_hidden must be a positive integer, got {self.p_hidden!r}")
+        require_choice("p_head", self.p_head, P_HEADS)
+        require_int("p_hidden", self.p_hidden, minimum=1)
         split = tuple(float(f) for f in self.split)
         if (
             len(split) != 3

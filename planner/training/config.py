@@ -32,7 +32,7 @@ class TrainConfig:
         lr_factor, lr_patience, min_lr: ReduceLROnPlateau settings (ours: 0.5, 25, 1e-6).
         num_threads: torch intra-op threads while training (None: leave torch's setting). One
             thread is the default: for a network this small two threads mostly wait for each
-            other on a 2-core machine (docs/planner.md, "Training speed").
+            other on a 2-core machine (docs/planner.md, "Training").
     """
 
     hidden: tuple[int, ...] = (64, 32, 16)
