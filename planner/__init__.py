@@ -56,7 +56,8 @@ _DEPRECATED = {
     "load_agent": ("planner.agents.artifact", "load_agent", "planner.load(path)"),
 }
 
-_lazy_getattr, __dir__, __all__ = _lazy.exports(__name__, _LAZY)
+_lazy_getattr, __dir__, _names = _lazy.exports(__name__, _LAZY)
+__all__ = sorted([*_names, *_DEPRECATED])
 
 
 def __getattr__(name: str) -> Any:

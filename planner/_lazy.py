@@ -16,15 +16,17 @@ __all__ = ["exports"]
 def exports(
     package: str, table: Mapping[str, str]
 ) -> tuple[Callable[[str], Any], Callable[[], list[str]], list[str]]:
-    """``(__getattr__, __dir__, __all__)`` for ``package`` exporting ``table`` (name → module
-    that defines it). Assign them at the package's top level."""
+    """``(__getattr__, __dir__, __all__)`` for ``package`` exporting ``table`` (name → the
+    module that defines it, or ``"module:attribute"`` for a name defined under another one).
+    Assign them at the package's top level."""
     namespace = importlib.import_module(package).__dict__
 
     def __getattr__(name: str) -> Any:
-        module = table.get(name)
-        if module is None:
+        where = table.get(name)
+        if where is None:
             raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
+        module, _, attr = where.partition(":")
+        value = getattr(importlib.import_module(module), attr or name)
         namespace[name] = value
         return value
 

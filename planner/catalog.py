@@ -204,15 +204,21 @@ def load_pretrained(name: str) -> Policy:
     return load(e.path)
 
 
+_ARTIFACT_FILES = ("planner.json", "agent.json", "model.zip")
+"""Files that name their artifact directory when given instead of it."""
+
+
 def load(path: str | os.PathLike[str]) -> Policy:
     """Load the artifact at ``path``: a directory written by ``planner.save`` / ``lc-planner
-    train`` (``planner.json``) or by ``lc-planner train-agent`` (``agent.json``), or a file in
-    such a directory."""
+    train`` (``planner.json``) or by ``lc-planner train-agent`` (``agent.json``), or its
+    ``planner.json``, ``agent.json`` or ``model.zip``."""
     p = Path(path)
-    if p.is_file():
+    if p.is_file() and p.name in _ARTIFACT_FILES:
         p = p.parent
     if not p.exists():
         raise ValueError(f"path: no planner artifact at {str(p)!r}")
+    if not p.is_dir():
+        raise ValueError(f"{str(p)!r} is not a planner artifact directory")
     if (p / "planner.json").is_file():
         return load_planner(p)
     if (p / "agent.json").is_file():

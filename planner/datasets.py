@@ -32,7 +32,6 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from scipy.stats import beta, qmc
 
 from lc_env.constants import (
     DEFAULT_LANE_WIDTH,
@@ -282,6 +281,9 @@ def off_grid_scenarios(n: int, seed: int = 0) -> np.ndarray:
 
 def lhs_scenarios(marginals: BetaMarginals, n: int, seed: int = 0) -> np.ndarray:
     """``n`` scenarios [speed m/s, sx_min m, sx_max m] by Latin hypercube with Beta marginals."""
+    # scipy.stats takes a second or two to import: loaded here, not for every reader of a CSV.
+    from scipy.stats import beta, qmc
+
     n = require_int("n", n, minimum=1)
     u = qmc.LatinHypercube(d=3, seed=np.random.default_rng(seed)).random(n)
     v_lo, v_hi = SPEED_RANGE_KMH

@@ -104,3 +104,19 @@ def test_registered_names_come_after_the_shipped_ones(tiny_stage1):
     finally:
         catalog.unregister_pretrained("mine")
     assert "mine" not in catalog.available_pretrained()
+
+
+def test_load_takes_an_artifact_file_but_no_other(tmp_path, tiny_stage1):
+    tiny_stage1.save(tmp_path / "p")
+    (tmp_path / "p" / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="notes.txt' is not a planner artifact directory"):
+        planner.load(tmp_path / "p" / "notes.txt")
+    with pytest.raises(ValueError, match="is not a planner artifact directory"):
+        planner.load(tmp_path / "p" / "weights.safetensors")
+
+
+def test_the_stage1_network_of_a_gated_planner(tiny_gated, tiny_stage1):
+    b = tiny_gated("comfort").baseline_planner()
+    X = np.array([[25.0, 30.0, 200.0], [12.0, 10.0, 60.0]])
+    assert isinstance(b, SingleHeadPlanner)
+    np.testing.assert_array_equal(b.plan_batch(X), tiny_stage1.plan_batch(X))

@@ -78,10 +78,13 @@ def test_zoo_yardstick_on_a_run_laid_out_like_the_zoos(tmp_path, capsys):
     run = tmp_path / "td3" / "LaneChange-v0_1"
     run.mkdir(parents=True)
     train(tiny).model.save(run / "LaneChange-v0.zip")
-    assert load_script("zoo_yardstick").main(["--run", str(run), "--algo", "td3"]) == 0
+    argv = ["--run", str(run), "--algo", "td3", "--profile", "comfort"]
+    assert load_script("zoo_yardstick").main(argv) == 0
     assert "mean_abs_sx_error" in capsys.readouterr().out
     with pytest.raises(SystemExit, match="no LaneChange-v0.zip"):
-        load_script("zoo_yardstick").main(["--run", str(tmp_path)])
+        load_script("zoo_yardstick").main(
+            ["--run", str(tmp_path), "--algo", "td3", "--profile", "comfort"]
+        )
 
 
 def test_render_frames(tmp_path):

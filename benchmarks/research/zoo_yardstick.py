@@ -24,8 +24,8 @@ class Args:
     run: str | None = arg(
         None, "the zoo run directory, e.g. logs/td3/LaneChange-v0_1", required=True
     )
-    algo: str = arg("td3", "the run's algorithm", choices=ALGORITHMS)
-    profile: str = arg("comfort", "the profile to score against", choices=PROFILES)
+    algo: str | None = arg(None, "the run's algorithm", choices=ALGORITHMS, required=True)
+    profile: str | None = arg(None, "the profile to score against", choices=PROFILES, required=True)
 
 
 def main(argv: list[str] | None = None) -> int:

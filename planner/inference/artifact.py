@@ -104,9 +104,13 @@ def write_planner_artifact(
 
 
 def artifact_directory(path: str | os.PathLike[str]) -> Path:
-    """The directory of an artifact given as the directory itself or a file inside it."""
+    """The directory of an artifact given as the directory itself or as its ``planner.json``."""
     p = Path(path)
-    return p.parent if p.is_file() else p
+    if p.is_file() and p.name == META_FILE:
+        return p.parent
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"{str(p)!r} is not a planner artifact directory")
+    return p
 
 
 def read_planner_artifact(path: str | os.PathLike[str]) -> ArtifactContents:

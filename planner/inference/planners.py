@@ -347,6 +347,12 @@ class GatedPlanner(_PlannerBase):
             a.metadata,
         )
 
+    def baseline_planner(self) -> SingleHeadPlanner:
+        """The stage-1 network alone (backbone and B head), as a single-head planner."""
+        weights = {k: v for k, v in self.weights.items() if not k.startswith("head_p.")}
+        meta = {"name": f"{self.name} (B head)", "base": self.name}
+        return SingleHeadPlanner(self.input_scaler, self.yj_b, weights, meta)
+
 
 _KINDS: dict[str, type[SingleHeadPlanner] | type[GatedPlanner]] = {
     "single": SingleHeadPlanner,

@@ -3,6 +3,8 @@
 - :mod:`~planner.personalization.recordings` — the CSV schema, its validation, the record set;
 - :mod:`~planner.personalization.highd` — lane changes extracted from highD recordings
   (the extraction rule itself: :mod:`~planner.personalization.highd_extraction`);
+- :mod:`~planner.personalization.options` — :class:`ReadOptions`, :class:`PersonalizeConfig`
+  and :func:`read_driver_records` (numpy only);
 - :mod:`~planner.personalization.workflow` — :func:`personalize_from_records`, behind
   ``lc-planner personalize``;
 - :mod:`~planner.personalization.report` — the Markdown report and the gate-region figure;
@@ -18,17 +20,18 @@ from __future__ import annotations
 from planner._lazy import exports
 
 _R = "planner.personalization.recordings"
+_O = "planner.personalization.options"
 _W = "planner.personalization.workflow"
 __getattr__, __dir__, __all__ = exports(
     __name__,
     {
         "BaselineData": _W,
         "PersonalizationResult": _W,
-        "PersonalizeConfig": _W,
-        "ReadOptions": _W,
-        "min_records": _W,
+        "PersonalizeConfig": _O,
+        "ReadOptions": _O,
+        "min_records": _O,
         "personalize_from_records": _W,
-        "read_driver_records": _W,
+        "read_driver_records": _O,
         "ExtractionConfig": "planner.personalization.highd",
         "read_highd": "planner.personalization.highd",
         "Problem": _R,

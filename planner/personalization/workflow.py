@@ -31,34 +31,37 @@ Pipeline of :func:`personalize_from_records`:
 
 from __future__ import annotations
 
-import math
 import os
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from lc_env.constants import DEFAULT_LANE_WIDTH
-from lc_env.validation import require_bool, require_choice, require_int
+from lc_env.validation import require_int
 from planner.catalog import resolve_planner
 from planner.datasets import Dataset
 from planner.inference import GatedPlanner, SingleHeadPlanner
 from planner.io import atomic_directory, check_output_path, write_json
 from planner.metrics import head_metrics
-from planner.personalization.highd import ExtractionConfig, read_highd
-from planner.personalization.recordings import RecordSet, read_records
-from planner.personalization.report import write_gate_figure, write_markdown
-from planner.training import (
-    MIN_GATE_RECORDS,
-    MIN_TRAIN_RECORDS,
-    GateConfig,
-    TrainConfig,
-    baseline_splits,
-    personalize,
+from planner.personalization.options import (
+    DATA_FORMATS,
+    MIN_HELD_OUT,
+    P_HEADS,
+    PersonalizeConfig,
+    ReadOptions,
+    _legacy_reading,
+    baseline_row_count,
+    load_base,
+    min_records,
+    read_driver_records,
 )
+from planner.personalization.recordings import RecordSet
+from planner.personalization.report import write_gate_figure, write_markdown
+from planner.training import GateConfig, TrainConfig, baseline_splits, personalize
+from planner.training.limits import MIN_GATE_RECORDS, MIN_TRAIN_RECORDS
 
 __all__ = [
     "PersonalizeConfig",
@@ -73,118 +76,6 @@ __all__ = [
     "DATA_FORMATS",
     "MIN_HELD_OUT",
 ]
-
-P_HEADS = ("linear", "hidden")
-DATA_FORMATS = ("csv", "highd")
-MIN_HELD_OUT = 5
-"""Fewest held-out records the report's RMSE is computed on."""
-
-
-@dataclass(frozen=True)
-class PersonalizeConfig:
-    """What personalization does besides the planner's own training and gate settings.
-
-    Attributes:
-        p_head: ``"linear"`` (the paper's P head) or ``"hidden"`` (one hidden ReLU layer of
-            ``p_hidden`` units before the output).
-        p_hidden: width of the hidden P head.
-        split: train / validation / held-out fractions of the records (paper: 80/10/10).
-        baseline_rows: baseline validation rows the gate is fitted on: ``"Nx"`` (N times as many
-            as the personal validation rows, a seeded subsample; default ``"2x"``), ``"all"``,
-            or a row count (>= 5).
-    """
-
-    p_head: str = "linear"
-    p_hidden: int = 16
-    split: tuple[float, float, float] = (0.8, 0.1, 0.1)
-    baseline_rows: int | str = "2x"
-
-    def __post_init__(self) -> None:
-        require_choice("p_head", self.p_head, P_HEADS)
-        require_int("p_hidden", self.p_hidden, minimum=1)
-        split = tuple(float(f) for f in self.split)
-        if (
-            len(split) != 3
-            or not all(math.isfinite(f) and f > 0 for f in split)
-            or abs(sum(split) - 1.0) > 1e-9
-        ):
-            raise ValueError(
-                f"split must be three fractions > 0 summing to 1 (train, validation, held-out), "
-                f"got {self.split!r}"
-            )
-        object.__setattr__(self, "split", split)
-        _baseline_count(self.baseline_rows, 10, 10)  # validates
-
-
-def _baseline_count(option: int | str, n_val: int, n_available: int) -> int:
-    """Baseline validation rows the gate sees for ``option`` (see :class:`PersonalizeConfig`)."""
-    bad = ValueError(
-        f"baseline_rows must be 'Nx' (a multiple of the personal validation rows, e.g. '2x'), "
-        f"'all' or an integer >= 5, got {option!r}"
-    )
-    if option == "all":
-        return n_available
-    if isinstance(option, str):
-        if not option.endswith("x"):
-            raise bad
-        try:
-            mult = float(option[:-1])
-        except ValueError:
-            raise bad from None
-        if not (math.isfinite(mult) and mult > 0):
-            raise bad
-        return min(n_available, max(1, int(round(mult * n_val))))
-    if isinstance(option, bool) or not isinstance(option, (int, np.integer)) or option < 5:
-        raise bad
-    return min(n_available, int(option))
-
-
-def _split_sizes(n: int, split: Sequence[float]) -> tuple[int, int, int]:
-    # The same arithmetic as planner.datasets.Dataset.split.
-    n_train = int(round(split[0] * n))
-    n_val = int(round(split[1] * n))
-    return n_train, n_val, n - n_train - n_val
-
-
-@dataclass(frozen=True)
-class ReadOptions:
-    """How a driver's records are read (:func:`read_driver_records`).
-
-    Attributes:
-        data_format: ``"csv"`` (:mod:`planner.personalization.recordings`) or ``"highd"``
-            (:mod:`planner.personalization.highd`).
-        driver: CSV ``driver`` value, or highD vehicle id(s), to keep (None: all).
-        time_window: ``(start, end)`` selecting records by time (s, or ISO 8601 for CSV).
-        skip_invalid: drop invalid rows / vehicles (counted in the report) instead of refusing.
-        lane_width: S_y (m) for CSV rows without one.
-        vehicle_classes: highD only: tracksMeta classes to keep (None: all).
-        extraction: highD only: the :class:`~planner.personalization.highd.ExtractionConfig`.
-    """
-
-    data_format: str = "csv"
-    driver: str | int | Iterable[str | int] | None = None
-    time_window: Sequence[object] | None = None
-    skip_invalid: bool = False
-    lane_width: float = DEFAULT_LANE_WIDTH
-    vehicle_classes: Iterable[str] | None = None
-    extraction: ExtractionConfig | None = None
-
-    def __post_init__(self) -> None:
-        require_choice("data_format", self.data_format, DATA_FORMATS)
-        require_bool("skip_invalid", self.skip_invalid)
-        if self.data_format == "csv" and (
-            self.vehicle_classes is not None or self.extraction is not None
-        ):
-            raise ValueError("vehicle_classes and extraction apply to highD recordings only")
-
-    def describe(self) -> dict[str, Any]:
-        """The options as the report records them."""
-        return {
-            "format": self.data_format,
-            "driver": None if self.driver is None else str(self.driver),
-            "time_window": None if self.time_window is None else [str(t) for t in self.time_window],
-            "skip_invalid": bool(self.skip_invalid),
-        }
 
 
 @dataclass(frozen=True)
@@ -206,77 +97,6 @@ class BaselineData:
         )
 
 
-_READ_KEYWORDS = tuple(f for f in ReadOptions.__dataclass_fields__)
-
-
-def _legacy_reading(legacy: dict[str, Any], reading: ReadOptions | None) -> ReadOptions | None:
-    """``ReadOptions`` from the reading keywords this function took before ``reading`` (they
-    still work, with a DeprecationWarning)."""
-    unknown = [k for k in legacy if k not in _READ_KEYWORDS]
-    if unknown:
-        raise TypeError(f"unexpected keyword argument(s): {', '.join(unknown)}")
-    if not legacy:
-        return reading
-    if reading is not None:
-        raise ValueError("give the reading options either as reading=ReadOptions(...) or alone")
-    warnings.warn(
-        f"passing {', '.join(legacy)} directly is deprecated; pass reading=ReadOptions(...)",
-        DeprecationWarning,
-        stacklevel=3,
-    )
-    return ReadOptions(**legacy)
-
-
-def read_driver_records(
-    data: str | os.PathLike[str] | Iterable[str | os.PathLike[str]] | RecordSet,
-    reading: ReadOptions | None = None,
-    **legacy: Any,
-) -> RecordSet:
-    """Read the records of one driver from CSV files or highD recordings (see the readers).
-
-    A :class:`~planner.personalization.recordings.RecordSet` is returned as it is. The reading
-    keywords of :class:`ReadOptions` may still be passed directly (deprecated).
-    """
-    reading = _legacy_reading(legacy, reading) or ReadOptions()
-    if isinstance(data, RecordSet):
-        return data
-    if reading.data_format == "csv":
-        return read_records(
-            data,
-            driver=reading.driver,
-            time_window=reading.time_window,
-            skip_invalid=reading.skip_invalid,
-            lane_width=reading.lane_width,
-        )
-    return read_highd(
-        data,
-        vehicle_ids=reading.driver,
-        classes=reading.vehicle_classes,
-        time_window=reading.time_window,
-        skip_invalid=reading.skip_invalid,
-        config=reading.extraction,
-    )
-
-
-def load_base(base: Any) -> GatedPlanner | SingleHeadPlanner:
-    """Deprecated: use :func:`planner.catalog.resolve_planner`."""
-    warnings.warn(
-        "load_base is deprecated; use planner.catalog.resolve_planner", DeprecationWarning, 2
-    )
-    return resolve_planner(base)
-
-
-def min_records(split: Sequence[float] = (0.8, 0.1, 0.1)) -> int:
-    """Fewest usable records for ``split``: enough to train the P head, fit the gate and hold
-    some out (:data:`planner.training.MIN_TRAIN_RECORDS`,
-    :data:`planner.training.gate.MIN_GATE_RECORDS`, :data:`MIN_HELD_OUT`)."""
-    for n in range(1, 1_000_000):
-        tr, va, te = _split_sizes(n, split)
-        if tr >= MIN_TRAIN_RECORDS and va >= MIN_GATE_RECORDS and te >= MIN_HELD_OUT:
-            return n
-    raise ValueError(f"split {tuple(split)!r} can never give enough records")  # pragma: no cover
-
-
 def _require_enough(records: RecordSet, split: tuple[float, float, float]) -> None:
     needed = min_records(split)
     if len(records) >= needed:
@@ -294,7 +114,7 @@ def _require_enough(records: RecordSet, split: tuple[float, float, float]) -> No
 
 def _gate_baseline(baseline_val: Dataset, n_val: int, option: int | str, seed: int) -> Dataset:
     """The baseline validation rows the gate sees (see :class:`PersonalizeConfig`)."""
-    k = _baseline_count(option, n_val, len(baseline_val))
+    k = baseline_row_count(option, n_val, len(baseline_val))
     if k == len(baseline_val):
         return baseline_val
     pick = np.random.default_rng([seed, 2]).choice(len(baseline_val), size=k, replace=False)

@@ -9,43 +9,36 @@
 - :mod:`~planner.training.scaling` — fitting the Yeo–Johnson target transform;
 - :mod:`~planner.training.recipe` — the shipped models (``lc-planner train``).
 
-The trained planners are the numpy classes of :mod:`planner.inference`.
+The trained planners are the numpy classes of :mod:`planner.inference`. The names below load
+their module on first use, so :mod:`planner.training.limits` and
+:mod:`planner.training.config` can be imported without torch.
 """
 
 from __future__ import annotations
 
-from planner.datasets import splits_from_source as regenerate_splits
-from planner.metrics import head_metrics
-from planner.training.config import DataSpec, TrainConfig
-from planner.training.gate import MIN_GATE_RECORDS, GateConfig, GateFit, fit_gate, tau_grid
-from planner.training.loop import StageReport
-from planner.training.recipe import MODEL_NAMES, train_models
-from planner.training.scaling import fit_yeo_johnson
-from planner.training.stages import (
-    MIN_TRAIN_RECORDS,
-    baseline_splits,
-    personalize,
-    train_p_head,
-    train_single_head,
-)
+from planner._lazy import exports
 
-__all__ = [
-    "DataSpec",
-    "GateConfig",
-    "GateFit",
-    "MIN_GATE_RECORDS",
-    "MIN_TRAIN_RECORDS",
-    "MODEL_NAMES",
-    "StageReport",
-    "TrainConfig",
-    "baseline_splits",
-    "fit_gate",
-    "fit_yeo_johnson",
-    "head_metrics",
-    "personalize",
-    "regenerate_splits",
-    "tau_grid",
-    "train_models",
-    "train_p_head",
-    "train_single_head",
-]
+_C, _G, _S = "planner.training.config", "planner.training.gate", "planner.training.stages"
+__getattr__, __dir__, __all__ = exports(
+    __name__,
+    {
+        "DataSpec": _C,
+        "TrainConfig": _C,
+        "GateConfig": _G,
+        "GateFit": _G,
+        "fit_gate": _G,
+        "tau_grid": _G,
+        "MIN_GATE_RECORDS": "planner.training.limits",
+        "MIN_TRAIN_RECORDS": "planner.training.limits",
+        "StageReport": "planner.training.loop",
+        "MODEL_NAMES": "planner.training.recipe",
+        "train_models": "planner.training.recipe",
+        "fit_yeo_johnson": "planner.training.scaling",
+        "baseline_splits": _S,
+        "personalize": _S,
+        "train_p_head": _S,
+        "train_single_head": _S,
+        "head_metrics": "planner.metrics",
+        "regenerate_splits": "planner.datasets:splits_from_source",
+    },
+)

@@ -32,6 +32,7 @@ from sklearn.linear_model import LogisticRegression
 
 from lc_env.validation import as_float_array, require_int
 from planner.inference.gate import LogisticGate, gate_features
+from planner.training.limits import MIN_GATE_RECORDS
 
 __all__ = [
     "GateConfig",
@@ -41,9 +42,6 @@ __all__ = [
     "tau_grid",
     "fit_gate",
 ]
-
-MIN_GATE_RECORDS = 5
-"""Fewest validation rows per domain (personal and baseline) that :func:`fit_gate` accepts."""
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,8 @@ from planner.inference import (
 )
 from planner.metrics import head_metrics
 from planner.training.config import TrainConfig
-from planner.training.gate import MIN_GATE_RECORDS, GateConfig, GateFit, fit_gate
+from planner.training.gate import GateConfig, GateFit, fit_gate
+from planner.training.limits import MIN_GATE_RECORDS, MIN_TRAIN_RECORDS
 from planner.training.loop import StageReport, as_tensor, fit, torch_threads
 from planner.training.model import DualHeadMLP
 from planner.training.scaling import fit_yeo_johnson
@@ -47,9 +48,6 @@ __all__ = [
     "personalize",
     "baseline_splits",
 ]
-
-MIN_TRAIN_RECORDS = 8
-"""Fewest training rows a head is trained on (the Yeo–Johnson fit and a batch need a few)."""
 
 
 def _check_dataset(name: str, ds: Any, minimum: int) -> Dataset:

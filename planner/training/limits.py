@@ -1,0 +1,11 @@
+"""The fewest rows training and gate fitting accept (plain constants: no torch to import)."""
+
+from __future__ import annotations
+
+__all__ = ["MIN_TRAIN_RECORDS", "MIN_GATE_RECORDS"]
+
+MIN_TRAIN_RECORDS = 8
+"""Fewest training rows a head is trained on (the Yeo–Johnson fit and a batch need a few)."""
+
+MIN_GATE_RECORDS = 5
+"""Fewest validation rows per domain (personal and baseline) that the gate is fitted on."""
