@@ -30,7 +30,7 @@ __all__ = [
     "sample_trajectory",
 ]
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 ENV_ID = "LaneChange-v0"
 

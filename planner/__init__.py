@@ -25,7 +25,7 @@ from typing import Any
 
 from planner import _deprecated, _lazy
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _deprecated.install()  # old module paths (planner.artifacts, planner.gate, ...) still import
 

@@ -122,8 +122,34 @@ SHIPPED = MappingProxyType(
     {
         e.name: e
         for e in (
-            CatalogEntry("planner-pcomf", "gated", "comfort", _TRAIN, "the paper's Planner-Pcomf"),
-            CatalogEntry("planner-pmobi", "gated", "mobility", _TRAIN, "the paper's Planner-Pmobi"),
+            CatalogEntry(
+                "planner-pcomf",
+                "gated",
+                "comfort",
+                _TRAIN,
+                "the paper's Planner-Pcomf: linear P head, error-winner gate",
+            ),
+            CatalogEntry(
+                "planner-pmobi",
+                "gated",
+                "mobility",
+                _TRAIN,
+                "the paper's Planner-Pmobi: linear P head, error-winner gate",
+            ),
+            CatalogEntry(
+                "planner-pcomf-plus",
+                "gated",
+                "comfort",
+                _TRAIN,
+                "Planner-Pcomf's stage 1 with a residual P head that can learn the comfort profile",
+            ),
+            CatalogEntry(
+                "planner-pmobi-plus",
+                "gated",
+                "mobility",
+                _TRAIN,
+                "Planner-Pmobi's stage 1 with a residual P head that can learn the mobility profile",
+            ),
             CatalogEntry(
                 "benchmark-1", "single", "baseline", _TRAIN, "MLP on the baseline grid (= stage 1)"
             ),

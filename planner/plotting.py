@@ -15,7 +15,14 @@ from lc_env.profiles import profile_limit
 from lc_env.trajectory import sx_for_peak_accel
 from planner.io import atomic_path
 
-__all__ = ["pyplot", "save_figure", "plot_datasets", "plot_training", "plot_scenarios"]
+__all__ = [
+    "pyplot",
+    "save_figure",
+    "gate_surface",
+    "plot_datasets",
+    "plot_training",
+    "plot_scenarios",
+]
 
 
 def pyplot():
@@ -36,6 +43,25 @@ def save_figure(fig, path: str | os.PathLike[str], dpi: int = 130) -> None:
             fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
     finally:
         plt.close(fig)
+
+
+def gate_surface(gate, speed: np.ndarray, width: np.ndarray) -> tuple[np.ndarray, str]:
+    """P_P over a (V_s m/s, width m) grid of equal shapes, and a colour-bar label.
+
+    The paper's gate is a function of u = [V_s, width] (eq. 20) and is drawn exactly. A
+    density-ratio gate also depends on where the range lies; it is drawn as the mean of P_P
+    over nine ranges of that width spread across [5 m, 250 m].
+    """
+    V, W = np.asarray(speed, dtype=np.float64), np.asarray(width, dtype=np.float64)
+    if gate.features == "speed_width":
+        return gate.probability(np.column_stack([V.ravel(), W.ravel()])).reshape(V.shape), "P_P(u)"
+    lo, hi = SX_BOUNDS
+    w = np.clip(W.ravel(), 1e-3, hi - lo - 1e-3)
+    probs = []
+    for f in np.linspace(0.0, 1.0, 9):
+        sx_min = lo + f * (hi - lo - w)
+        probs.append(gate.probability_of(np.column_stack([V.ravel(), sx_min, sx_min + w])))
+    return np.mean(probs, axis=0).reshape(V.shape), "P_P, mean over range positions"
 
 
 def plot_datasets(datasets: Mapping[str, object], path: str | os.PathLike[str]) -> None:
@@ -119,10 +145,9 @@ def plot_training(planner, baseline_val, personal_val, path: str | os.PathLike[s
     v_kmh = np.linspace(20, 120, 121)
     width = np.linspace(0, 245, 124)
     V, W = np.meshgrid(v_kmh, width)
-    prob = planner.gate.probability(np.column_stack([kmh_to_mps(V.ravel()), W.ravel()]))
-    prob = prob.reshape(V.shape)
+    prob, label = gate_surface(planner.gate, kmh_to_mps(V), W)
     mesh = ax.contourf(V, W, prob, levels=np.linspace(0, 1, 11), cmap="coolwarm", alpha=0.8)
-    fig.colorbar(mesh, ax=ax, label="P_P(u)")
+    fig.colorbar(mesh, ax=ax, label=label)
     if 0.0 < prob.min() < planner.tau < prob.max():
         cs = ax.contour(V, W, prob, levels=[planner.tau], colors="k", linewidths=1.6)
         ax.clabel(cs, fmt={planner.tau: f"tau = {planner.tau:.2f}"}, fontsize=8)

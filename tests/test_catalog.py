@@ -12,7 +12,7 @@ from planner.inference import GatedPlanner, SingleHeadPlanner
 
 
 def test_every_shipped_name_has_a_kind_a_profile_and_a_directory():
-    assert list(catalog.SHIPPED)[:5] == list(catalog.SHIPPED_PLANNERS)
+    assert list(catalog.SHIPPED)[:7] == list(catalog.SHIPPED_PLANNERS)
     for name, e in catalog.SHIPPED.items():
         assert e.name == name and e.kind in catalog.KINDS and e.profile in planner_profiles()
         assert e.path == catalog.PRETRAINED_DIR / name
@@ -31,11 +31,15 @@ def planner_profiles():
 
 def test_the_study_reads_its_names_and_profiles_from_the_catalog():
     assert DEFAULT_POLICIES == (
-        "oracle-baseline", "oracle-comfort", "oracle-mobility", "benchmark-1", "benchmark-2",
-        "benchmark-3", "planner-pcomf", "planner-pmobi", "sb3-baseline", "sb3-comfort",
-        "sb3-mobility",
+        "oracle-baseline", "oracle-comfort", "oracle-mobility", "always-longest",
+        "always-shortest", "benchmark-1", "benchmark-2", "benchmark-3", "planner-pcomf",
+        "planner-pmobi", "planner-pcomf-plus", "planner-pmobi-plus", "sb3-baseline",
+        "sb3-comfort", "sb3-mobility",
     )  # fmt: skip
     assert own_profile("oracle-comfort") == "comfort"
+    assert own_profile("always-longest") == "comfort"
+    assert own_profile("always-shortest") == "mobility"
+    assert own_profile("planner-pmobi-plus") == "mobility"
     assert own_profile("benchmark-3") == "mobility"
     assert own_profile("my_module:Thing") is None
 

@@ -18,6 +18,7 @@ from planner.personalization.workflow import (
     PersonalizeConfig,
     min_records,
     personalize_from_records,
+    split_sizes,
 )
 from planner.training import TrainConfig
 
@@ -52,12 +53,12 @@ def rmse(a, b):
 @pytest.mark.slow
 def test_personalized_planner_follows_the_driver_where_the_data_lies(bench1, personalized):
     planner = load(personalized.out_dir)
-    fast = synthetic_scenarios(1000, (80, 120), seed=11)
+    assert planner.p_head == "physics" and planner.gate.method == "density-ratio"
+    fast = synthetic_scenarios(1000, (85, 115), seed=11)
     rule = optimal_sx(fast[:, 0], fast[:, 1], fast[:, 2], RULE)
     ours, theirs = planner.plan_batch(fast) - rule, bench1.plan_batch(fast) - rule
-    assert rmse(ours, 0) < 0.6 * rmse(theirs, 0), (rmse(ours, 0), rmse(theirs, 0))
-    assert np.median(np.abs(ours)) < 0.3 * np.median(np.abs(theirs))
-    assert np.mean(planner.plan_details(fast).head == "P") > 0.5
+    assert rmse(ours, 0) < 2.0 < 10 * 2.0 < rmse(theirs, 0), (rmse(ours, 0), rmse(theirs, 0))
+    assert np.mean(planner.plan_details(fast).head == "P") > 0.95
 
 
 def test_personalized_planner_stays_with_the_baseline_where_there_is_no_data(bench1, personalized):
@@ -65,7 +66,7 @@ def test_personalized_planner_stays_with_the_baseline_where_there_is_no_data(ben
     slow = synthetic_scenarios(1000, (20, 50), seed=12)
     assert np.mean(planner.plan_details(slow).head == "P") < 0.02
     diff = planner.plan_batch(slow) - bench1.plan_batch(slow)
-    assert np.median(np.abs(diff)) == 0.0 and rmse(diff, 0) < 3.0
+    assert np.mean(np.abs(diff) <= 0.5) >= 0.98 and np.median(np.abs(diff)) == 0.0
 
 
 def test_backbone_and_b_head_are_reused_unchanged(bench1, personalized):
@@ -94,9 +95,13 @@ def test_outputs_and_report(personalized):
         "rejection_reasons": {},
     }
     assert report["split"] == {"train": 240, "val": 30, "held_out": 30, "seed": 0}
-    assert 0.2 <= report["gate"]["tau"] <= 0.8 and report["gate"]["baseline_rows"] == 60
+    gate = report["gate"]
+    assert gate["method"] == "density-ratio" and gate["tau"] == 0.2
+    assert gate["baseline_rows"] == 2572  # "all" of the base's baseline validation split
     ho = report["held_out"]
     assert ho["P"]["n"] == 30 and ho["P"]["rmse"] < ho["B"]["rmse"]
+    head = report["p_head"]
+    assert head["kind"] == "physics" and abs(head["accel_limit_g"]["100 km/h"] - 0.06) < 0.005
     md = (out / "report.md").read_text()
     assert "τ = " in md and "![gate region](gate_region.png)" in md
     assert (out / "gate_region.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -110,13 +115,11 @@ def test_same_seed_same_planner(driver_csv, personalized, tmp_path):
 
 
 def test_too_few_records_says_how_many_are_needed(tmp_path):
-    few = synthetic_driver(20, seed=1)
+    few = synthetic_driver(12, seed=1)
     n = min_records()
-    with pytest.raises(ValueError, match=f"20 usable lane changes .*needs at least {n} "):
+    with pytest.raises(ValueError, match=f"12 usable lane changes .*needs at least {n} "):
         personalize_from_records(few, tmp_path / "out")
     assert not (tmp_path / "out").exists()
-    # A larger validation share lowers the minimum.
-    assert min_records((0.6, 0.2, 0.2)) < n
 
 
 BAD_ROWS = "100,50,200,250\nabc,50,200,150\n90,200,50,100\n"
@@ -223,12 +226,27 @@ def test_cli_highd_recording(tmp_path, capsys):
 def test_config_validation():
     with pytest.raises(ValueError, match="p_head"):
         PersonalizeConfig(p_head="deep")
+    with pytest.raises(ValueError, match="gate"):
+        PersonalizeConfig(gate="oracle")
     with pytest.raises(ValueError, match="split"):
         PersonalizeConfig(split=(0.9, 0.1, 0.0))
     for bad in (2, "x", "-1x", "some"):
         with pytest.raises(ValueError, match="baseline_rows"):
             PersonalizeConfig(baseline_rows=bad)
     assert PersonalizeConfig(baseline_rows="0.5x").baseline_rows == "0.5x"
+
+
+def test_small_data_keeps_five_validation_and_five_held_out_records(tmp_path):
+    assert split_sizes(30) == (20, 5, 5) and split_sizes(300) == (240, 30, 30)
+    assert min_records() == 18
+    res = personalize_from_records(synthetic_driver(30, seed=3), tmp_path / "o", seed=3)
+    assert res.report["split"] | {"seed": 0} == {"train": 20, "val": 5, "held_out": 5, "seed": 0}
+    fast = synthetic_scenarios(500, (85, 115), seed=4)
+    rule = optimal_sx(fast[:, 0], fast[:, 1], fast[:, 2], RULE)
+    assert rmse(res.planner.plan_batch(fast), rule) < 5.0
+    with pytest.raises(ValueError, match="needs at least 18"):
+        personalize_from_records(synthetic_driver(17, seed=3), tmp_path / "p")
+    assert not (tmp_path / "p").exists()
 
 
 def test_cli_unknown_base(driver_csv, tmp_path, capsys):

@@ -83,7 +83,7 @@ def _domain(rng, n, fast):
     return np.column_stack([speed, lo, lo + width])
 
 
-def test_gate_prefers_p_where_p_data_lies():
+def test_old_labels_gate_prefers_p_where_p_data_lies():
     rng = np.random.default_rng(2)
     Xp, Xb = _domain(rng, 300, fast=True), _domain(rng, 600, fast=False)
     yp, yb = Xp[:, 2] - 1.0, Xb[:, 1] + 1.0
@@ -91,7 +91,9 @@ def test_gate_prefers_p_where_p_data_lies():
     # The P head knows the P labels, the B head the B labels; each is poor on the other's.
     personal = (Xp, yp, yp + 30 + noise(300), yp + noise(300))
     baseline = (Xb, yb, yb + noise(600), yb + 30 + noise(600))
-    fit = fit_gate(personal, baseline)
+    # Labels from both validation sets (before 0.2); tests/test_heads_and_gates.py has the
+    # paper's reading, labels from the personal rows only.
+    fit = fit_gate(personal, baseline, GateConfig(label_rows="personal+baseline"))
     pp = fit.gate.probability(gate_features(Xp))
     pb = fit.gate.probability(gate_features(Xb))
     assert pp.mean() > 0.9 and pb.mean() < 0.1

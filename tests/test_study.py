@@ -9,8 +9,9 @@ from planner.cli import main
 from planner.evaluation.config import StudyArgs
 from planner.evaluation.study import CSV_COLUMNS, episode_seeds, run_study
 
-POLICIES = ("oracle-baseline", "oracle-comfort", "oracle-mobility", "benchmark-1",
-            "planner-pcomf", "tests.study_helpers:ConstantPolicy@comfort")  # fmt: skip
+POLICIES = ("oracle-baseline", "oracle-comfort", "oracle-mobility", "always-longest",
+            "always-shortest@baseline", "benchmark-1", "planner-pcomf",
+            "tests.study_helpers:ConstantPolicy@comfort")  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -76,6 +77,25 @@ def test_oracle_has_zero_regret(small_run):
         assert own == np.mean(~reachable)
     rec = result.records["oracle-comfort"]
     assert np.array_equal(rec["sx"], rec["sx_star"])
+
+
+def test_trivial_policies_take_a_range_end(small_run):
+    result, _ = small_run
+    longest, shortest = result.records["always-longest"], result.records["always-shortest@baseline"]
+    X = synthetic_scenarios_for_seeds(episode_seeds(3, 50))
+    assert np.array_equal(longest["sx"], X[:, 2]) and np.array_equal(shortest["sx"], X[:, 1])
+    pol = result.summary["policies"]
+    assert pol["always-longest"]["profile"] == "comfort"  # its default yardstick
+    assert pol["always-shortest@baseline"]["profile"] == "baseline"
+    # Doing nothing clever scores below the profile's own optimum.
+    assert pol["always-longest"]["mean_reward"] < pol["oracle-comfort"]["mean_reward"]
+
+
+def test_trivial_policy_with_an_unknown_profile_is_refused():
+    from planner.evaluation.policies import make_policy
+
+    with pytest.raises(ValueError, match="profile must be one of"):
+        make_policy("always-longest@sporty", 3.5)
 
 
 def test_external_policy_by_import_path(small_run):

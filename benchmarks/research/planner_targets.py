@@ -11,12 +11,19 @@ Targets (all RMSE in metres on outputs clamped into [sx_min, sx_max]):
    5 km/h / 5 m grid); reported on all draws and on the DESIGN.md ``synthetic`` subset (kept when
    0.30 g can be met);
 3. Benchmarks 2 and 3 RMSE <= 2 m on a fresh draw of their dataset (another LHS seed);
-4. each personalised planner beats Benchmark 1 on a fresh draw of its own profile's data, and
-   stays within Delta = 12 m of Benchmark 1 on baseline data (test split and off-grid draws);
-5. training time of all five (per stage, epochs), read from the artifacts' metadata.
+4. each gated planner (the paper's and the -plus ones) beats Benchmark 1 on a fresh draw of its
+   own profile's data, and stays within Delta = 12 m of Benchmark 1 on baseline data (test split
+   and off-grid draws);
+5. honest Delta (eq. 25): for each gated planner, r_B (its RMSE against the baseline labels on
+   the baseline validation split, what J sees) against r_B^S1 + Delta, and the same restricted to
+   the baseline inputs *outside the personal data's support*: where the personal training
+   inputs' density is below a quarter of the baseline's, estimated by the density-ratio
+   classifier of :func:`planner.training.gate.fit_density_gate` (P < 0.2);
+6. training time of every model (per stage, epochs), read from the artifacts' metadata.
 
-``--compare DIR2`` evaluates target 4 for the planners in DIR2 too (e.g. a hidden-layer P head
-trained with ``lc-planner train --p-hidden 16 --models planner-pcomf planner-pmobi --out DIR2``).
+``--compare DIR2`` evaluates targets 4 and 5 for the gated planners in DIR2 too (e.g. a
+hidden-layer P head: ``lc-planner train --p-hidden 16 --models planner-pcomf planner-pmobi
+--stage1 planner/pretrained/benchmark-1 --out DIR2``).
 """
 
 from __future__ import annotations
@@ -30,7 +37,7 @@ import numpy as np
 from lc_env.profiles import profile_limit
 from lc_env.validation import require_int
 from planner.arguments import arg, parse
-from planner.catalog import PRETRAINED_DIR, SHIPPED_PLANNERS, load
+from planner.catalog import PRETRAINED_DIR, SHIPPED_PLANNERS, load, shipped_names
 from planner.datasets import make_dataset, off_grid_scenarios
 from planner.datasets import splits_from_source as regenerate_splits
 from planner.io import atomic_write_text
@@ -38,6 +45,7 @@ from planner.metrics import head_metrics
 from planner.oracle import optimal_sx_with_feasibility
 
 DELTA = 12.0
+GATED = shipped_names("gated")
 
 
 def rmse(pred: np.ndarray, y: np.ndarray) -> float:
@@ -55,8 +63,7 @@ def evaluate(models_dir: Path, n_random: int, fresh_seed: int) -> dict:
     # 1. baseline head on the baseline test split.
     base_test = regenerate_splits(b1.metadata["source"])[2]
     res["baseline_head_test_rmse"] = {
-        n: head_metrics(models[n], base_test)["B"]["rmse"]
-        for n in ("planner-pcomf", "planner-pmobi")
+        n: head_metrics(models[n], base_test)["B"]["rmse"] for n in GATED
     }
     res["benchmark1_test_rmse"] = head_metrics(b1, base_test)["single"]["rmse"]
 
@@ -86,14 +93,14 @@ def evaluate(models_dir: Path, n_random: int, fresh_seed: int) -> dict:
 
     # 4. personalised planners against Benchmark 1.
     res["personalized"] = personalized_targets(
-        {n: models[n] for n in ("planner-pcomf", "planner-pmobi")}, b1, fresh, base_test, X, y_base
+        {n: models[n] for n in GATED}, b1, fresh, base_test, X, y_base
     )
 
     # 5. training time.
     stages = []
     s1 = b1.metadata["stages"]["stage1"]
     stages.append(("stage 1 = benchmark-1 (backbone + B head, baseline)", s1))
-    for n in ("planner-pcomf", "planner-pmobi"):
+    for n in GATED:
         stages.append((f"stage 2 {n} (P head)", models[n].metadata["stages"]["stage2"]))
     for n in ("benchmark-2", "benchmark-3"):
         stages.append((f"{n} (backbone + head)", models[n].metadata["stages"]["stage1"]))
@@ -108,7 +115,7 @@ def evaluate(models_dir: Path, n_random: int, fresh_seed: int) -> dict:
         for s, d in stages
     ]
     res["training_seconds_total"] = float(sum(d["seconds"] for _, d in stages))
-    res["tau"] = {n: models[n].tau for n in ("planner-pcomf", "planner-pmobi")}
+    res["tau"] = {n: models[n].tau for n in GATED}
     return res
 
 
@@ -124,6 +131,7 @@ def personalized_targets(planners: dict, b1, fresh: dict, base_test, X, y_base) 
         gated_offgrid = rmse(p.plan_batch(X), y_base)
         out[name] = {
             "profile": prof,
+            "p_head": p.p_head,
             "p_hidden": int(p.metadata["config"]["p_hidden"]),
             "tau": p.tau,
             "own_rmse": rmse(d.sx, ds.y),
@@ -143,33 +151,42 @@ def personalized_targets(planners: dict, b1, fresh: dict, base_test, X, y_base) 
         o["within_delta_on_baseline"] = (
             gated_base <= b1_base_test + DELTA and gated_offgrid <= b1_offgrid + DELTA
         )
+        o["delta"] = honest_delta(p)
+    return out
+
+
+def honest_delta(p) -> dict:
+    """r_B against r_B^S1 + Δ on the baseline validation split, on all of it and on the inputs
+    outside the personal data's support (module notes, target 5)."""
+    from planner.training import GateConfig
+    from planner.training.gate import SUPPORT_PROBABILITY, fit_density_gate
+
+    personal_train = regenerate_splits(p.metadata["source"])[0]
+    base_train, base_val, _ = regenerate_splits(p.metadata["baseline_source"])
+    support = fit_density_gate(personal_train.X, base_train.X, GateConfig())
+    outside = support.probability_of(base_val.X) < SUPPORT_PROBABILITY
+    gated = p.plan_batch(base_val.X)
+    b_head = np.clip(p.head_predictions(base_val.X)[0], base_val.sx_min, base_val.sx_max)
+    out = {"n": len(base_val), "n_outside": int(outside.sum())}
+    for key, rows in (("all", np.ones(len(base_val), bool)), ("outside", outside)):
+        r_b = rmse(gated[rows], base_val.y[rows]) if rows.any() else float("nan")
+        r_s1 = rmse(b_head[rows], base_val.y[rows]) if rows.any() else float("nan")
+        out[key] = {
+            "r_B": r_b,
+            "r_B_S1": r_s1,
+            "bound": r_s1 + DELTA,
+            "met": bool(r_b <= r_s1 + DELTA),
+        }
     return out
 
 
 def refit_gate(p, class_weight: str | None):
     """``p`` with its gate and τ refitted on its own validation data under another weighting."""
-    from planner.inference import GatedPlanner
-    from planner.training import GateConfig, fit_gate
+    from planner.training import GateConfig, refit_gate
 
-    val = regenerate_splits(p.metadata["source"])[1]
-    bval = regenerate_splits(p.metadata["baseline_source"])[1]
-
-    def heads(ds):
-        raw_b, raw_p = p.head_predictions(ds.X)
-        return (
-            ds.X,
-            ds.y,
-            np.clip(raw_b, ds.sx_min, ds.sx_max),
-            np.clip(raw_p, ds.sx_min, ds.sx_max),
-        )
-
-    base_cfg = dict(p.metadata.get("gate_config") or {})
-    base_cfg["class_weight"] = class_weight
-    fit = fit_gate(heads(val), heads(bval), GateConfig(**base_cfg))
-    meta = dict(p.metadata)
-    meta["config"] = dict(meta["config"])
-    meta["name"] = f"{p.name} (gate {class_weight})"
-    return GatedPlanner(p.input_scaler, p.yj_b, p.yj_p, dict(p.weights), fit.gate, fit.tau, meta)
+    cfg = dict(p.metadata.get("gate_config") or {})
+    cfg["class_weight"] = class_weight
+    return refit_gate(p, GateConfig(**cfg), name=f"{p.name} (gate {class_weight})")
 
 
 def ok(flag: bool) -> str:
@@ -206,8 +223,20 @@ def report(res: dict, compare: dict | None) -> str:
             f"{v['benchmark1_baseline_offgrid_rmse']:.2f} m | within 12 m | "
             f"{ok(v['within_delta_on_baseline'])} |"
         )
+    for n, v in res["personalized"].items():
+        d = v["delta"]
+        for key, label in (
+            ("all", "all baseline validation rows"),
+            ("outside", "outside the personal support"),
+        ):
+            e = d[key]
+            n_rows = d["n"] if key == "all" else d["n_outside"]
+            L.append(
+                f"| {n}: r_B, {label} (n = {n_rows}) | {e['r_B']:.2f} m | <= r_B^S1 + Δ = "
+                f"{e['bound']:.2f} m | {ok(e['met'])} |"
+            )
     t = res["training_seconds_total"]
-    L.append(f"| training time, all five | {t:.0f} s | <= 600 s | {ok(t <= 600)} |")
+    L.append(f"| training time, every model | {t:.0f} s | <= 600 s | {ok(t <= 600)} |")
     L += ["", "| stage | epochs | best epoch | early stop | wall time |", "|---|---|---|---|---|"]
     for r in res["training"]:
         L.append(
@@ -226,7 +255,7 @@ def report(res: dict, compare: dict | None) -> str:
     ]
     for _, block in rows:
         for n, v in block.items():
-            head = "linear" if v["p_hidden"] == 0 else f"hidden {v['p_hidden']}"
+            head = v["p_head"] + (f" {v['p_hidden']}" if v["p_hidden"] else "")
             L.append(
                 f"| {n} | {head} | {v['tau']:.2f} | {v['own_rmse']:.2f} m | {v['own_p_head_rmse']:.2f} m "
                 f"| {v['own_p_share']:.0%} | {v['baseline_test_rmse']:.2f} m |"
@@ -248,7 +277,7 @@ def _reference_data(args: Args) -> tuple:
 class Args:
     """Which models to measure, on how many fresh scenarios."""
 
-    models: str = arg(str(PRETRAINED_DIR), "directory holding the five planners")
+    models: str = arg(str(PRETRAINED_DIR), "directory holding the seven planners")
     compare: str | None = arg(None, "another model directory (its gated planners)")
     n_random: int = arg(20_000, "off-grid scenarios")
     fresh_seed: int = arg(12345, "seed of the fresh draws")
@@ -271,7 +300,9 @@ def main(argv: list[str] | None = None) -> int:
     # The fresh draws and the baseline test split, shared by --compare and --gate-class-weight.
     shared = _reference_data(args) if args.compare or args.gate_class_weight else None
     if args.compare is not None:
-        cmp_models = {n: load(Path(args.compare) / n) for n in ("planner-pcomf", "planner-pmobi")}
+        cmp_models = {
+            n: load(Path(args.compare) / n) for n in GATED if (Path(args.compare) / n).is_dir()
+        }
         cmp = {
             "models_dir": str(args.compare),
             "personalized": personalized_targets(cmp_models, *shared),
@@ -283,7 +314,8 @@ def main(argv: list[str] | None = None) -> int:
         for d in dirs:
             ps = {
                 n: refit_gate(load(d / n), args.gate_class_weight)
-                for n in ("planner-pcomf", "planner-pmobi")
+                for n in GATED
+                if (d / n).is_dir()
             }
             refit[str(d)] = personalized_targets(ps, *shared)
         res["gate_refit"] = {"class_weight": args.gate_class_weight, "results": refit}
@@ -298,7 +330,7 @@ def main(argv: list[str] | None = None) -> int:
         print("|---|---|---|---|---|---|---|---|---|")
         for d, block in res["gate_refit"]["results"].items():
             for n, v in block.items():
-                head = "linear" if v["p_hidden"] == 0 else f"hidden {v['p_hidden']}"
+                head = v["p_head"] + (f" {v['p_hidden']}" if v["p_hidden"] else "")
                 print(
                     f"| `{d}` | {n} | {head} | {v['tau']:.2f} | {v['own_rmse']:.2f} m | {v['own_p_share']:.0%} "
                     f"| {v['baseline_test_rmse']:.2f} m | {ok(v['beats_benchmark1_on_own'])} "

@@ -96,15 +96,24 @@ def _add_data_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _add_head_arguments(p: argparse.ArgumentParser) -> None:
+    from planner.personalization.options import P_HEADS
+
     m = p.add_argument_group("P head and training")
     m.add_argument(
         "--p-head",
-        choices=("linear", "hidden"),
-        default="linear",
-        help="linear (paper) or one hidden ReLU layer (default: %(default)s)",
+        choices=P_HEADS,
+        default=P_HEADS[0],
+        help="physics: a speed law fitted censoring-aware (default); linear: the paper's; "
+        "residual: the -plus planners' MLP; hidden: one hidden ReLU layer",
     )
     m.add_argument(
         "--p-hidden", type=int, default=16, help="hidden P-head width (default: %(default)s)"
+    )
+    m.add_argument(
+        "--physics-degree",
+        type=int,
+        default=1,
+        help="degree of the physics head's law in ln V_s (default: %(default)s, a power law)",
     )
     m.add_argument(
         "--split",
@@ -128,7 +137,22 @@ def _add_head_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _add_gate_arguments(p: argparse.ArgumentParser) -> None:
+    from planner.personalization.options import GATES
+
     g = p.add_argument_group("gate (eqs. 20-25)")
+    g.add_argument(
+        "--gate",
+        choices=GATES,
+        default=GATES[0],
+        help="density-ratio: the P head where the driver has data (default); error-winner: "
+        "the paper's",
+    )
+    g.add_argument(
+        "--label-rows",
+        choices=("personal", "personal+baseline"),
+        default=None,
+        help="error-winner gate: validation rows whose labels train it (default: personal)",
+    )
     g.add_argument("--tau-min", type=float, default=None)
     g.add_argument("--tau-max", type=float, default=None)
     g.add_argument("--tau-step", type=float, default=None)
@@ -141,9 +165,9 @@ def _add_gate_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--baseline-rows",
         type=_baseline_rows,
-        default="2x",
-        help="baseline validation rows the gate sees: Nx (N times the personal "
-        "validation rows), all, or a count (default: %(default)s)",
+        default="all",
+        help="baseline validation rows the gate and tau search see: all (default), Nx (N times "
+        "the personal validation rows) or a count",
     )
 
 
@@ -177,6 +201,7 @@ def _gate_config(args: argparse.Namespace) -> Any:
         "varpi": args.varpi,
         "delta": args.delta,
         "C": args.gate_c,
+        "label_rows": args.label_rows,
     }
     kw: dict[str, Any] = {k: v for k, v in flags.items() if v is not None}
     if args.class_weight is not None:
@@ -204,7 +229,12 @@ def _print_summary(report: dict, out_dir: Any) -> None:
         f"P head {ho['P']['rmse']:.2f} m, B head {ho['B']['rmse']:.2f} m, "
         f"gated {ho['gated']['rmse']:.2f} m (P head used on {ho['gated']['p_share']:.0%})"
     )
-    print(f"tau = {report['gate']['tau']:.2f}")
+    print(f"{report['gate']['method']} gate, tau = {report['gate']['tau']:.2f}")
+    limits = report["p_head"].get("accel_limit_g")
+    if limits:
+        lo, hi = report["p_head"]["data_speed_kmh"]
+        shown = ", ".join(f"{a:.3f} g at {v}" for v, a in limits.items())
+        print(f"physics P head (records at {lo:.0f}-{hi:.0f} km/h): effective limit {shown}")
     print(f"planner + report -> {out_dir}")
 
 
@@ -215,6 +245,8 @@ def run(args: argparse.Namespace) -> int:
     config = PersonalizeConfig(
         p_head=args.p_head,
         p_hidden=args.p_hidden,
+        physics_degree=args.physics_degree,
+        gate=args.gate,
         split=tuple(args.split),
         baseline_rows=args.baseline_rows,
     )

@@ -20,10 +20,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "train",
         help="train the dual-head gated planners and Benchmarks 1-3",
         description=(
-            "Train planner-pcomf, planner-pmobi and benchmark-1..3 (or some of them) at the "
-            "paper's settings, print RMSE/MAE per head, tau, epochs and wall time, and write each "
-            "model to OUT/<name>/. Stage 1 (backbone + B head on the baseline grid) is trained "
-            "once and is Benchmark 1; both planners personalise it."
+            "Train planner-pcomf, planner-pmobi (the paper's, linear P head), their -plus "
+            "variants (residual P head) and benchmark-1..3, or some of them, at the paper's "
+            "settings; print RMSE/MAE per head, tau, epochs and wall time, and write each model "
+            "to OUT/<name>/. Stage 1 (backbone + B head on the baseline grid) is trained once "
+            "(or reused with --stage1) and is Benchmark 1; every gated planner personalises it."
         ),
     )
     p.add_argument(
@@ -52,6 +53,32 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=0,
         help="P head hidden width; 0 = the paper's linear P head (default: 0)",
     )
+    p.add_argument(
+        "--residual-hidden",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="WIDTH",
+        help="hidden widths of the -plus planners' residual P head (default: 64 32)",
+    )
+    p.add_argument(
+        "--label-rows",
+        choices=("personal", "personal+baseline"),
+        default="personal",
+        help=(
+            "validation rows whose error-winner labels train the gate: the personal ones "
+            "(the paper, read literally; default) or both sets (before 0.2)"
+        ),
+    )
+    p.add_argument(
+        "--stage1",
+        default=None,
+        metavar="DIR",
+        help=(
+            "reuse this stage-1 network (a benchmark-1 artifact trained on the same baseline "
+            "data) instead of training it; its backbone and B head are kept bit for bit"
+        ),
+    )
     p.add_argument("--huber-delta", type=float, default=None, help="Huber delta (default: 1.0)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default: 1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -61,12 +88,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from planner.catalog import load
     from planner.io import check_output_path
     from planner.plotting import plot_training
-    from planner.training import DataSpec, TrainConfig, train_models
+    from planner.training import DataSpec, GateConfig, TrainConfig, train_models
+    from planner.training.recipe import check_stage1
     from planner.training.summary import summary_rows, table
 
     kw = {"p_hidden": args.p_hidden, "num_threads": args.threads}
+    if args.residual_hidden is not None:
+        kw["residual_hidden"] = tuple(args.residual_hidden)
     if args.max_epochs is not None:
         kw["max_epochs"] = args.max_epochs
     if args.patience is not None:
@@ -81,6 +112,13 @@ def run(args: argparse.Namespace) -> int:
         data_seed=args.data_seed,
         split_seed=args.split_seed,
     )
+    gate_config = GateConfig(label_rows=args.label_rows)
+    stage1 = None
+    if args.stage1 is not None:
+        try:
+            stage1 = check_stage1(load(args.stage1), data)
+        except ValueError as exc:
+            raise ValueError(f"--stage1: {exc}") from None
     # Every output is checked before the minutes of training, not after.
     out = Path(args.out)
     for name in args.models:
@@ -89,7 +127,13 @@ def run(args: argparse.Namespace) -> int:
         check_output_path("--figures", Path(args.figures) / "fig3.png", "file")
     start = time.perf_counter()
     models = train_models(
-        args.models, config=config, data=data, seed=args.seed, progress=not args.no_progress
+        args.models,
+        config=config,
+        gate_config=gate_config,
+        data=data,
+        seed=args.seed,
+        progress=not args.no_progress,
+        stage1=stage1,
     )
     wall = time.perf_counter() - start
     for name, planner in models.items():
@@ -112,6 +156,10 @@ def _reproduce_command(args: argparse.Namespace, name: str) -> str:
     parts += ["--data-seed", str(args.data_seed), "--split-seed", str(args.split_seed)]
     if args.p_hidden:
         parts += ["--p-hidden", str(args.p_hidden)]
+    if args.residual_hidden is not None:
+        parts += ["--residual-hidden", *(str(w) for w in args.residual_hidden)]
+    if args.label_rows != "personal":
+        parts += ["--label-rows", args.label_rows]
     for flag in ("max_epochs", "patience", "huber_delta", "n_comfort", "n_mobility", "n_baseline"):
         v = getattr(args, flag)
         if v is not None:

@@ -6,6 +6,7 @@ Light to import (no environment, no figures), so the command line builds its hel
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import MappingProxyType
 
 from lc_env.constants import DEFAULT_LANE_WIDTH, SAFETY_CHECKS, TRAFFIC_SOURCES
 from lc_env.profiles import PROFILES
@@ -13,26 +14,35 @@ from lc_env.validation import require_choice, require_float, require_int
 from planner.arguments import arg
 from planner.catalog import SHIPPED, shipped_names
 
-__all__ = ["ORACLES", "DEFAULT_POLICIES", "own_profile", "StudyArgs"]
+__all__ = ["ORACLES", "TRIVIAL", "DEFAULT_POLICIES", "own_profile", "StudyArgs"]
 
 ORACLES = tuple(f"oracle-{p}" for p in PROFILES)
 """The closed-form optimum of each profile, as study policies."""
 
+TRIVIAL = MappingProxyType({"always-longest": "comfort", "always-shortest": "mobility"})
+"""Policies that do nothing clever, and the profile each is scored against by default:
+``always-longest`` takes S_x,max (the gentlest lane change the range allows, what a comfort
+driver does when in doubt), ``always-shortest`` takes S_x,min (the quickest). ``NAME@profile``
+scores one against another profile."""
+
 DEFAULT_POLICIES = (
     *ORACLES,
+    *TRIVIAL,
     *shipped_names("single"),
     *shipped_names("gated"),
     *shipped_names("sb3"),
 )
-"""The study's policies, in the order of its tables: oracles, Benchmarks 1–3, the paper's
-planners, the SB3 agents."""
+"""The study's policies, in the order of its tables: oracles, the trivial policies, Benchmarks
+1–3, the gated planners (the paper's, then the -plus ones), the SB3 agents."""
 
 
 def own_profile(name: str) -> str | None:
     """The profile the named policy serves (its reward and regret are measured against it), or
-    None for a name that is neither an oracle nor a shipped model."""
+    None for a name that is neither an oracle, a trivial policy nor a shipped model."""
     if name in ORACLES:
         return name.removeprefix("oracle-")
+    if name in TRIVIAL:
+        return TRIVIAL[name]
     return SHIPPED[name].profile if name in SHIPPED else None
 
 

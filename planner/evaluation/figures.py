@@ -12,8 +12,9 @@ import numpy as np
 
 from lc_env.constants import REPRESENTATIVE_CASE
 from lc_env.trajectory import sample_trajectory
-from planner.catalog import load_pretrained
+from planner.catalog import load_pretrained, shipped_names
 from planner.datasets import make_dataset, splits_from_source
+from planner.evaluation.config import TRIVIAL
 from planner.evaluation.policies import Policy
 from planner.plotting import plot_datasets, plot_training, pyplot, save_figure
 
@@ -31,9 +32,15 @@ _COLORS = {
 }
 
 
+def _trivial(name: str) -> bool:
+    return name.partition("@")[0] in TRIVIAL
+
+
 def _style(name: str, profile: str) -> dict[str, Any]:
     dashed = name.startswith("oracle-")
     dotted = name.startswith("sb3-")
+    if _trivial(name):
+        return {"color": "tab:gray", "linestyle": "-.", "alpha": 0.8, "linewidth": 1.2}
     return {
         "color": _COLORS.get(profile, "tab:gray"),
         "linestyle": "--" if dashed else (":" if dotted else "-"),
@@ -44,7 +51,9 @@ def _style(name: str, profile: str) -> dict[str, Any]:
 
 def plot_monte_carlo(summary: dict[str, Any], path: str | os.PathLike[str]) -> None:
     """Fig. 5 analogue: average duration and average peak |a_y| for each policy (bars, with
-    the 5–95 % range as whiskers)."""
+    the 5–95 % range as whiskers). The trivial policies (hatched) can lie far outside the
+    others' range (always-shortest averages over 10 m/s²); the axis then ends above the
+    others' whiskers and their bars are cut, with their mean written at the top."""
     plt = pyplot()
     names = list(summary["policies"])
     pol = summary["policies"]
@@ -60,9 +69,17 @@ def plot_monte_carlo(summary: dict[str, Any], path: str | os.PathLike[str]) -> N
         colors = [_COLORS.get(pol[n]["profile"], "tab:gray") for n in names]
         bars = ax.bar(x, mean, color=colors, alpha=0.8, yerr=[lo, hi], capsize=3,
                       error_kw={"elinewidth": 0.8, "alpha": 0.6})  # fmt: skip
-        for b, m in zip(bars, mean):
-            ax.text(b.get_x() + b.get_width() / 2, m, f"{m:.2f}", ha="center", va="bottom",
-                    fontsize=7)  # fmt: skip
+        clever = [i for i, n in enumerate(names) if not _trivial(n)]
+        top = 1.15 * max(mean[i] + hi[i] for i in clever) if clever else None
+        for i, (b, m) in enumerate(zip(bars, mean)):
+            if _trivial(names[i]):
+                b.set_hatch("//")
+            cut = top is not None and m > top
+            ax.text(b.get_x() + b.get_width() / 2, 0.9 * top if cut else m,
+                    f"{m:.2f}" + (" ↑" if cut else ""), ha="center", va="bottom", fontsize=7,
+                    bbox={"fc": "white", "ec": "none", "pad": 1} if cut else None)  # fmt: skip
+        if top is not None and max(mean + hi) > top:
+            ax.set_ylim(0, top)
         ax.set_xticks(x, names, rotation=40, ha="right", fontsize=8)
         ax.set(title=title, ylabel=f"{key.replace('_', ' ')} ({unit})")
         ax.grid(axis="y", alpha=0.3)
@@ -120,7 +137,7 @@ def plot_paper_figures(out_dir: str | os.PathLike[str], lane_width: float) -> li
 def _plot_gate_figures(out: Path) -> list[Path]:
     """Fig. 3 of each shipped gated planner, on the validation splits its artifact records."""
     paths = []
-    for name in ("planner-pcomf", "planner-pmobi"):
+    for name in shipped_names("gated"):
         model = load_pretrained(name)
         baseline_val = splits_from_source(model.metadata["baseline_source"])[1]
         personal_val = splits_from_source(model.metadata["source"])[1]

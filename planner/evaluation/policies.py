@@ -4,13 +4,16 @@ Every policy answers a whole batch of scenarios at once (:meth:`Policy.choose`),
 can batch predictions without changing results: each policy is a pure function of the
 observation.
 
-Policy names (DESIGN.md): ``oracle-baseline``, ``oracle-comfort``, ``oracle-mobility`` and
-every shipped model of :data:`planner.catalog.SHIPPED` (``benchmark-1..3``, ``planner-pcomf``,
-``planner-pmobi``, ``sb3-<profile>``), each scored against the profile it serves
-(:func:`own_profile`). Anything else of the form ``module:attribute[@profile]`` is imported: the
-attribute is an object with SB3's ``predict(observation, state=None, episode_start=None,
-deterministic=True)``, or a class or zero-argument factory returning one; ``@profile`` names the
-profile its regret is measured against (default ``baseline``).
+Policy names (DESIGN.md): ``oracle-baseline``, ``oracle-comfort``, ``oracle-mobility``, the
+trivial ``always-longest`` (S_x,max, scored against comfort) and ``always-shortest`` (S_x,min,
+against mobility; ``always-longest@baseline`` scores it against another profile), and every
+shipped model of :data:`planner.catalog.SHIPPED` (``benchmark-1..3``, ``planner-pcomf``,
+``planner-pmobi``, ``planner-pcomf-plus``, ``planner-pmobi-plus``, ``sb3-<profile>``), each scored
+against the profile it serves (:func:`own_profile`). Anything else of the form
+``module:attribute[@profile]`` is imported: the attribute is an object with SB3's
+``predict(observation, state=None, episode_start=None, deterministic=True)``, or a class or
+zero-argument factory returning one; ``@profile`` names the profile its regret is measured
+against (default ``baseline``).
 """
 
 from __future__ import annotations
@@ -24,16 +27,18 @@ import numpy as np
 from lc_env.actions import action_to_sx
 from lc_env.profiles import PROFILES, profile_limit
 from planner.catalog import SHIPPED, load_pretrained
-from planner.evaluation.config import DEFAULT_POLICIES, ORACLES, own_profile
+from planner.evaluation.config import DEFAULT_POLICIES, ORACLES, TRIVIAL, own_profile
 from planner.oracle import optimal_sx
 
 __all__ = [
     "Choice",
     "Policy",
     "OraclePolicy",
+    "RangeEndPolicy",
     "PlannerPolicy",
     "PredictPolicy",
     "ORACLES",
+    "TRIVIAL",
     "DEFAULT_POLICIES",
     "own_profile",
     "make_policy",
@@ -78,6 +83,19 @@ class OraclePolicy(Policy):
         sx = optimal_sx(X[:, 0], X[:, 1], X[:, 2], self._a_lim, self._sy)
         n = len(sx)
         return Choice(sx, np.full(n, ""), np.zeros(n, dtype=bool))
+
+
+class RangeEndPolicy(Policy):
+    """A trivial policy: always S_x,max (``always-longest``) or always S_x,min
+    (``always-shortest``)."""
+
+    def __init__(self, name: str, profile: str) -> None:
+        self.name, self.profile = name, profile
+        self._column = 2 if name.partition("@")[0] == "always-longest" else 1
+
+    def choose(self, X: np.ndarray) -> Choice:
+        n = len(X)
+        return Choice(X[:, self._column].copy(), np.full(n, ""), np.zeros(n, dtype=bool))
 
 
 class PlannerPolicy(Policy):
@@ -140,6 +158,12 @@ def make_policy(spec: str, lane_width: float) -> Policy:
     """
     if spec in ORACLES:
         return OraclePolicy(own_profile(spec), lane_width)
+    trivial, at, scored = spec.partition("@")
+    if trivial in TRIVIAL:
+        profile = scored if at else TRIVIAL[trivial]
+        if profile not in PROFILES:
+            raise ValueError(f"--policies: {spec!r}: profile must be one of {', '.join(PROFILES)}")
+        return RangeEndPolicy(spec, profile)
     if spec in SHIPPED:
         try:
             model = load_pretrained(spec)

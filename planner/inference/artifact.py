@@ -6,8 +6,8 @@ A planner artifact is a directory holding two files:
   :mod:`planner.training.model`), read with ``safetensors.numpy`` so loading never imports torch;
 - ``planner.json``: format name and version, the kind (``gated`` or ``single``), the sha256 of
   the weights file and the tensor shapes, the kind's fields (input scaler, Yeo–Johnson
-  parameters, gate coefficients and τ), and ``metadata`` (name, data, training configuration,
-  metrics).
+  parameters, the P head's kind, gate features and coefficients, τ), and ``metadata`` (name,
+  data, training configuration, metrics).
 
 This module reads and writes that layout and knows nothing of the planner classes
 (:func:`planner.inference.planners.load_planner` builds a planner from what it reads). Reading
@@ -41,6 +41,7 @@ from planner.io import (
 __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
+    "READABLE_VERSIONS",
     "META_FILE",
     "WEIGHTS_FILE",
     "ArtifactContents",
@@ -50,7 +51,12 @@ __all__ = [
 ]
 
 FORMAT = "lc-planner/mlp-planner"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+"""The version this code writes. Version 2 records the P head's kind (and a physics head's
+speed law) and the gate's features and method; version 1 artifacts, which had neither (their
+P head was linear or hidden, their gate the paper's error-winner gate on [V_s, width]), still
+load: :data:`READABLE_VERSIONS`."""
+READABLE_VERSIONS = (1, 2)
 WEIGHTS_FILE = "weights.safetensors"
 META_FILE = "planner.json"
 
@@ -121,7 +127,7 @@ def read_planner_artifact(path: str | os.PathLike[str]) -> ArtifactContents:
     meta_path = p / META_FILE
     if not meta_path.is_file():
         raise ValueError(f"{str(p)!r} is not a planner artifact: {META_FILE} is missing")
-    meta = read_document(meta_path, FORMAT, FORMAT_VERSION)
+    meta = read_document(meta_path, FORMAT, READABLE_VERSIONS)
     with reading_artifact(meta_path):
         winfo = meta["weights"]
         blob = read_listed_file(p, winfo, "weights")

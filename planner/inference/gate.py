@@ -1,11 +1,20 @@
 """The head-gated switch at plan time (paper §III.D, eqs. 20, 23 and 24), evaluated with numpy.
 
-- Features u = [V_s (m/s), width = S_x,max − S_x,min (m)] (eq. 20): :func:`gate_features`.
-- :class:`LogisticGate` holds the fitted error-winner logistic regression and evaluates P_P(u)
-  (eq. 23); the planner uses the P head where P_P(u) > τ (eq. 24).
+- Features (:func:`gate_features`): the paper's u = [V_s (m/s), width = S_x,max − S_x,min (m)]
+  (eq. 20, ``"speed_width"``), or the quadratic features of x = [V_s, S_x,min, S_x,max] (its
+  three entries, their squares and pairwise products, ``"quadratic"``) that a density-ratio gate
+  needs to describe where a driver's data lies.
+- :class:`LogisticGate` holds a fitted logistic regression on those features and evaluates
+  P_P(u) (eq. 23); the planner uses the P head where P_P(u) > τ (eq. 24).
 
-Fitting the gate and choosing τ (eqs. 21, 22 and 25, with scikit-learn) is training code:
-:mod:`planner.training.gate`.
+Two ways of fitting one (:mod:`planner.training.gate`, scikit-learn, training code):
+
+- ``"error-winner"`` (the paper): labels z = 1[e_P < e_B] on validation rows (eqs. 21–22), so
+  P_P(u) is the probability that the P head is the more accurate one at u;
+- ``"density-ratio"``: a domain classifier, personal inputs against baseline inputs with equal
+  domain weights, so P_P(x) = ρ_P(x) / (ρ_P(x) + ρ_B(x)) for the two domains' input densities.
+  P_P < 0.2 is then exactly "the personal data's density is below a quarter of the baseline's",
+  and any τ ≥ 0.2 sends such inputs to the B head.
 """
 
 from __future__ import annotations
@@ -15,15 +24,44 @@ from typing import Any
 
 import numpy as np
 
-from lc_env.validation import as_float_array
+from lc_env.validation import as_float_array, require_choice
 
-__all__ = ["LogisticGate", "gate_features"]
+__all__ = [
+    "GATE_FEATURES",
+    "GATE_METHODS",
+    "SUPPORT_PROBABILITY",
+    "LogisticGate",
+    "gate_features",
+]
+
+GATE_FEATURES = ("speed_width", "quadratic")
+"""Feature maps of a gate: the paper's u = [V_s, width], or quadratic features of x."""
+
+GATE_METHODS = ("error-winner", "density-ratio")
+"""How a gate was fitted (recorded; plan time only needs the features and coefficients)."""
+
+SUPPORT_PROBABILITY = 0.2
+"""A density-ratio gate's P_P below this means the personal data's input density is below a
+quarter of the baseline's (P_P = r / (1 + r) for the density ratio r = 1/4): "outside the
+personal data's support". A density-ratio gate's τ is never below it."""
+
+_N_FEATURES = {"speed_width": 2, "quadratic": 9}
 
 
-def gate_features(X: np.ndarray) -> np.ndarray:
-    """u = [V_s, S_x,max − S_x,min] (eq. 20), shape (N, 2), from X = [speed, sx_min, sx_max]."""
+def gate_features(X: np.ndarray, kind: str = "speed_width") -> np.ndarray:
+    """Gate features from X = [speed m/s, sx_min m, sx_max m] of shape (N, 3).
+
+    ``"speed_width"``: u = [V_s, S_x,max − S_x,min] (eq. 20), shape (N, 2).
+    ``"quadratic"``: [V, lo, hi, V², V·lo, V·hi, lo², lo·hi, hi²], shape (N, 9) (m/s, m and
+    their products; a gate standardises them before its logistic regression).
+    """
     X = np.asarray(X, dtype=np.float64)
-    return np.column_stack([X[:, 0], X[:, 2] - X[:, 1]])
+    if kind == "speed_width":
+        return np.column_stack([X[:, 0], X[:, 2] - X[:, 1]])
+    if kind == "quadratic":
+        i, j = np.triu_indices(3)
+        return np.column_stack([X, X[:, i] * X[:, j]])
+    raise ValueError(f"kind must be one of {', '.join(GATE_FEATURES)}, got {kind!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,9 +69,12 @@ class LogisticGate:
     """P_P(u) = σ(coef_ · (u − mean_) / scale_ + intercept_), or a constant when degenerate.
 
     Attributes:
-        mean_, scale_: (2,) standardisation of u = [speed m/s, width m].
-        coef_: (2,) weights on the standardised features; intercept_: the bias.
+        mean_, scale_: (F,) standardisation of the features u (F = 2 for ``"speed_width"``:
+            [speed m/s, width m]; 9 for ``"quadratic"``).
+        coef_: (F,) weights on the standardised features; intercept_: the bias.
         constant_: the fixed probability of a degenerate gate (one class only), else None.
+        features: the feature map, one of :data:`GATE_FEATURES`.
+        method: how it was fitted, one of :data:`GATE_METHODS`.
     """
 
     mean_: np.ndarray
@@ -41,12 +82,19 @@ class LogisticGate:
     coef_: np.ndarray
     intercept_: float
     constant_: float | None = None
+    features: str = "speed_width"
+    method: str = "error-winner"
 
     def __post_init__(self) -> None:
+        require_choice("features", self.features, GATE_FEATURES)
+        require_choice("method", self.method, GATE_METHODS)
+        n = _N_FEATURES[self.features]
         for name in ("mean_", "scale_", "coef_"):
             arr = as_float_array(name, getattr(self, name))
-            if arr.shape != (2,):
-                raise ValueError(f"{name} must have shape (2,), got {arr.shape}")
+            if arr.shape != (n,):
+                raise ValueError(
+                    f"{name} must have shape ({n},) for {self.features!r} features, got {arr.shape}"
+                )
             object.__setattr__(self, name, arr)
         if (self.scale_ <= 0).any():
             raise ValueError(f"scale_ must be > 0, got {self.scale_.tolist()!r}")
@@ -59,8 +107,12 @@ class LogisticGate:
         """Whether the gate is a constant (every fitting row had the same winner)."""
         return self.constant_ is not None
 
+    def features_of(self, X: np.ndarray) -> np.ndarray:
+        """This gate's features of X = [speed m/s, sx_min m, sx_max m], (N, F)."""
+        return gate_features(X, self.features)
+
     def probability(self, u: np.ndarray) -> np.ndarray:
-        """P_P for u of shape (N, 2) = [speed m/s, width m]; shape (N,)."""
+        """P_P for features u of shape (N, F) (:meth:`features_of`); shape (N,)."""
         u = np.asarray(u, dtype=np.float64)
         if self.constant_ is not None:
             return np.full(u.shape[0], float(self.constant_))
@@ -69,8 +121,14 @@ class LogisticGate:
         e = np.exp(-np.abs(logit))
         return np.where(logit >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
 
+    def probability_of(self, X: np.ndarray) -> np.ndarray:
+        """P_P for inputs X = [speed m/s, sx_min m, sx_max m] of shape (N, 3); shape (N,)."""
+        return self.probability(self.features_of(X))
+
     def to_dict(self) -> dict[str, Any]:
         return {
+            "features": self.features,
+            "method": self.method,
             "mean": self.mean_.tolist(),
             "scale": self.scale_.tolist(),
             "coef": self.coef_.tolist(),
@@ -80,10 +138,14 @@ class LogisticGate:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> LogisticGate:
+        """Inverse of :meth:`to_dict`; a gate of format version 1 (no ``features``/``method``)
+        is the paper's error-winner gate on u = [V_s, width]."""
         return cls(
             np.asarray(d["mean"], dtype=np.float64),
             np.asarray(d["scale"], dtype=np.float64),
             np.asarray(d["coef"], dtype=np.float64),
             float(d["intercept"]),
             None if d.get("constant") is None else float(d["constant"]),
+            d.get("features", "speed_width"),
+            d.get("method", "error-winner"),
         )

@@ -21,14 +21,20 @@ from typing import Any
 import numpy as np
 
 from lc_env.actions import sx_to_action
-from lc_env.validation import as_float_array, require_ordered_range, require_positive
+from lc_env.validation import (
+    as_float_array,
+    require_choice,
+    require_ordered_range,
+    require_positive,
+)
 from planner.inference.artifact import (
     META_FILE,
     ArtifactContents,
     read_planner_artifact,
     write_planner_artifact,
 )
-from planner.inference.gate import LogisticGate, gate_features
+from planner.inference.gate import LogisticGate
+from planner.inference.heads import P_HEAD_KINDS, SpeedLaw
 from planner.inference.scaling import RobustScaler, YeoJohnson
 from planner.io import reading_artifact
 
@@ -116,7 +122,20 @@ def _backbone_prefixes(weights: Mapping[str, np.ndarray]) -> list[str]:
 def _head_prefixes(weights: Mapping[str, np.ndarray], head: str) -> list[str]:
     if head == "b":
         return ["head_b"]
-    return ["head_p.0", "head_p.2"] if "head_p.2.weight" in weights else ["head_p.0"]
+    # head_p.0, head_p.2, ... : the Linear layers of an nn.Sequential with ReLUs between.
+    idx = sorted(
+        int(k.split(".")[1])
+        for k in weights
+        if k.startswith("head_p.") and k.endswith(".weight") and k.split(".")[1].isdigit()
+    )
+    if not idx:
+        raise ValueError("weights lack the P head (head_p.* tensors)")
+    return [f"head_p.{i}" for i in idx]
+
+
+def _infer_p_head(weights: Mapping[str, np.ndarray]) -> str:
+    """The P head kind of a format-1 artifact, which did not record it: linear or hidden."""
+    return "hidden" if "head_p.2.weight" in weights else "linear"
 
 
 def _mlp(layers: list[tuple], h: np.ndarray, relu_last: bool) -> np.ndarray:
@@ -135,15 +154,18 @@ class _PlannerBase:
     weights: Mapping[str, np.ndarray]
     metadata: dict[str, Any]
 
-    def _build(self, head_names: list[str]) -> None:
+    def _build(self, head_inputs: Mapping[str, int]) -> None:
+        """Check and cache the layers; ``head_inputs`` maps each head to its input width beyond
+        the backbone's output (0, or 3 for a head that also sees x̃)."""
         names = _backbone_prefixes(self.weights)
         backbone = _linear_layers(self.weights, names)
         if backbone[0][0].shape[1] != 3:
             raise ValueError(f"backbone input width must be 3, got {backbone[0][0].shape[1]}")
+        width = backbone[-1][0].shape[0]
         heads = {}
-        for h in head_names:
+        for h, extra in head_inputs.items():
             layers = _linear_layers(self.weights, _head_prefixes(self.weights, h))
-            if layers[0][0].shape[1] != backbone[-1][0].shape[0] or layers[-1][0].shape[0] != 1:
+            if layers[0][0].shape[1] != width + extra or layers[-1][0].shape[0] != 1:
                 raise ValueError(f"head {h.upper()} does not fit the backbone")
             heads[h] = layers
         object.__setattr__(self, "_backbone", backbone)
@@ -154,7 +176,7 @@ class _PlannerBase:
 
     # -- numpy network -------------------------------------------------------------------
     def features(self, X: Any) -> np.ndarray:
-        """Backbone output h_K, (N, width), for validated inputs X (N, 3) in SI units."""
+        """Backbone output h_K, (N, width), for inputs X (N, 3) in SI units."""
         return _mlp(self._backbone, self.input_scaler.transform(validate_inputs(X)), True)
 
     def _head_transformed(self, h: np.ndarray, head: str) -> np.ndarray:
@@ -248,7 +270,7 @@ class SingleHeadPlanner(_PlannerBase):
     kind = "single"
 
     def __post_init__(self) -> None:
-        self._build(["b"])
+        self._build({"b": 0})
 
     def predict_raw(self, X: Any) -> np.ndarray:
         """The head's output (m) before clamping, shape (N,)."""
@@ -281,20 +303,27 @@ class GatedPlanner(_PlannerBase):
 
     Attributes:
         input_scaler: the robust scaler of eq. (13), fitted on the baseline training split.
-        yj_b, yj_p: Yeo–Johnson transforms of the B and P domains (eq. 19).
-        weights: float32 arrays ``backbone.*``, ``head_b.*`` and ``head_p.*``.
-        gate: the error-winner logistic gate P_P(u).
+        yj_b, yj_p: Yeo–Johnson transforms of the B and P domains (eq. 19); ``yj_p`` is None
+            for a ``physics`` P head, which works in metres.
+        weights: float32 arrays ``backbone.*``, ``head_b.*`` and (network P heads) ``head_p.*``.
+        gate: the logistic gate P_P(u) (error-winner or density-ratio,
+            :mod:`planner.inference.gate`).
         tau: the threshold τ: the P head plans where P_P(u) > τ (eq. 24).
         metadata: JSON-ready provenance (name, data, training config, metrics).
+        p_head: the P head's kind, one of :data:`~planner.inference.heads.P_HEAD_KINDS`
+            (``""``: read from the tensors, linear or hidden, as format-1 artifacts need).
+        law: the :class:`~planner.inference.heads.SpeedLaw` of a ``physics`` P head, else None.
     """
 
     input_scaler: RobustScaler
     yj_b: YeoJohnson
-    yj_p: YeoJohnson
+    yj_p: YeoJohnson | None
     weights: Mapping[str, np.ndarray]
     gate: LogisticGate
     tau: float
     metadata: dict[str, Any] = field(default_factory=dict)
+    p_head: str = ""
+    law: SpeedLaw | None = None
     kind = "gated"
 
     def __post_init__(self) -> None:
@@ -302,24 +331,46 @@ class GatedPlanner(_PlannerBase):
         if not 0.0 <= tau <= 1.0:
             raise ValueError(f"tau must be in [0, 1], got {tau!r}")
         object.__setattr__(self, "tau", tau)
-        self._build(["b", "p"])
+        kind = self.p_head or _infer_p_head(self.weights)
+        require_choice("p_head", kind, P_HEAD_KINDS)
+        object.__setattr__(self, "p_head", kind)
+        has_p_tensors = any(k.startswith("head_p.") for k in self.weights)
+        if kind == "physics":
+            if not isinstance(self.law, SpeedLaw):
+                raise ValueError("a physics P head needs law, a SpeedLaw")
+            if has_p_tensors:
+                raise ValueError("a physics P head has no head_p.* tensors")
+            self._build({"b": 0})
+            return
+        if self.law is not None:
+            raise ValueError(f"law applies to a physics P head only, not to {kind!r}")
+        if not isinstance(self.yj_p, YeoJohnson):
+            raise ValueError(f"a {kind} P head needs yj_p, the P domain's Yeo-Johnson transform")
+        self._build({"b": 0, "p": 3 if kind == "residual" else 0})
 
     def head_predictions(self, X: Any) -> tuple[np.ndarray, np.ndarray]:
         """Both heads' outputs (m) before clamping: ``(sx_B, sx_P)``, each (N,)."""
-        h = self.features(X)
-        return (
-            self.yj_b.inverse_transform(self._head_transformed(h, "b")),
-            self.yj_p.inverse_transform(self._head_transformed(h, "p")),
-        )
+        X = validate_inputs(X)
+        xt = self.input_scaler.transform(X)
+        h = _mlp(self._backbone, xt, True)
+        sx_b = self.yj_b.inverse_transform(self._head_transformed(h, "b"))
+        if self.p_head == "physics":
+            return sx_b, self.law.sx(X[:, 0])
+        if self.p_head == "residual":
+            base = self.yj_p.transform(np.clip(sx_b, X[:, 1], X[:, 2]))
+            yp = base + self._head_transformed(np.hstack([h, xt]), "p")
+        else:
+            yp = self._head_transformed(h, "p")
+        return sx_b, self.yj_p.inverse_transform(yp)
 
     def gate_probability(self, X: Any) -> np.ndarray:
         """P_P(u), shape (N,), for X (N, 3) [speed m/s, sx_min m, sx_max m]."""
-        return self.gate.probability(gate_features(validate_inputs(X)))
+        return self.gate.probability_of(validate_inputs(X))
 
     def plan_details(self, X: Any) -> PlanDetails:
         X = validate_inputs(X)
         raw_b, raw_p = self.head_predictions(X)
-        prob = self.gate.probability(gate_features(X))
+        prob = self.gate.probability_of(X)
         use_p = prob > self.tau
         raw = np.where(use_p, raw_p, raw_b)
         sx, clamped = _clamp(raw, X)
@@ -329,7 +380,11 @@ class GatedPlanner(_PlannerBase):
         return {
             "input_scaler": self.input_scaler.to_dict(),
             "yj_b": self.yj_b.to_dict(),
-            "yj_p": self.yj_p.to_dict(),
+            "yj_p": None if self.yj_p is None else self.yj_p.to_dict(),
+            "p_head": {
+                "kind": self.p_head,
+                "law": None if self.law is None else self.law.to_dict(),
+            },
             "gate": self.gate.to_dict(),
             "tau": self.tau,
         }
@@ -337,14 +392,20 @@ class GatedPlanner(_PlannerBase):
     @classmethod
     def from_artifact(cls, a: ArtifactContents) -> GatedPlanner:
         f = a.fields
+        # Format 1 recorded neither the P head's kind (linear or hidden, read from the
+        # tensors) nor the gate's features (always u = [V_s, width]).
+        head = f.get("p_head") or {}
+        law = head.get("law")
         return cls(
             RobustScaler.from_dict(f["input_scaler"]),
             YeoJohnson.from_dict(f["yj_b"]),
-            YeoJohnson.from_dict(f["yj_p"]),
+            None if f.get("yj_p") is None else YeoJohnson.from_dict(f["yj_p"]),
             a.tensors,
             LogisticGate.from_dict(f["gate"]),
             f["tau"],
             a.metadata,
+            head.get("kind", ""),
+            None if law is None else SpeedLaw.from_dict(law),
         )
 
     def baseline_planner(self) -> SingleHeadPlanner:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-from collections.abc import Iterator, Mapping
+from collections.abc import Collection, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -24,18 +24,22 @@ def sha256_hex(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def read_document(path: Path, fmt: str, version: int) -> dict[str, Any]:
-    """The JSON object at ``path``, checked to be of format ``fmt`` and version ``version``."""
+def read_document(path: Path, fmt: str, version: int | Collection[int]) -> dict[str, Any]:
+    """The JSON object at ``path``, checked to be of format ``fmt`` and of version ``version``
+    (or of one of several versions this code reads)."""
+    versions = (version,) if isinstance(version, int) else tuple(version)
     try:
         meta = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ValueError(f"{path}: corrupted or truncated JSON ({exc})") from None
     if not isinstance(meta, dict) or meta.get("format") != fmt:
         raise ValueError(f"{path}: not a {fmt} artifact")
-    if meta.get("format_version") != version:
+    found = meta.get("format_version")
+    if isinstance(found, bool) or found not in versions:
+        readable = " or ".join(str(v) for v in versions)
         raise ValueError(
-            f"{path}: format version {meta.get('format_version')!r} is not supported (this code "
-            f"reads version {version})"
+            f"{path}: format version {found!r} is not supported (this code reads version "
+            f"{readable})"
         )
     return meta
 

@@ -10,7 +10,7 @@ import math
 import os
 import warnings
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -21,6 +21,7 @@ from planner.catalog import resolve_planner
 from planner.inference import GatedPlanner, SingleHeadPlanner
 from planner.personalization.highd import ExtractionConfig, read_highd
 from planner.personalization.recordings import RecordSet, read_records
+from planner.training.config import TrainConfig
 from planner.training.limits import MIN_GATE_RECORDS, MIN_TRAIN_RECORDS
 
 __all__ = [
@@ -30,12 +31,18 @@ __all__ = [
     "load_base",
     "min_records",
     "baseline_row_count",
+    "split_sizes",
     "P_HEADS",
+    "GATES",
     "DATA_FORMATS",
     "MIN_HELD_OUT",
 ]
 
-P_HEADS = ("linear", "hidden")
+P_HEADS = ("physics", "linear", "residual", "hidden")
+"""The P heads personalization can train (:mod:`planner.inference.heads`); the first is the
+default."""
+GATES = ("density-ratio", "error-winner")
+"""The gates personalization can fit (:mod:`planner.training.gate`); the first is the default."""
 DATA_FORMATS = ("csv", "highd")
 MIN_HELD_OUT = 5
 """Fewest held-out records the report's RMSE is computed on."""
@@ -45,24 +52,39 @@ MIN_HELD_OUT = 5
 class PersonalizeConfig:
     """What personalization does besides the planner's own training and gate settings.
 
+    The defaults were chosen by measurement on synthetic drivers with a known rule
+    (docs/personalization.md, "Choosing the head and the gate").
+
     Attributes:
-        p_head: ``"linear"`` (the paper's P head) or ``"hidden"`` (one hidden ReLU layer of
-            ``p_hidden`` units before the output).
+        p_head: the P head (:data:`P_HEADS`): ``"physics"`` (a speed law S_x = V_s·e^θ(V_s)
+            fitted censoring-aware; default), ``"linear"`` (the paper's), ``"residual"`` (the
+            -plus planners' MLP correcting the clamped B output) or ``"hidden"`` (one hidden
+            ReLU layer of ``p_hidden`` units).
         p_hidden: width of the hidden P head.
-        split: train / validation / held-out fractions of the records (paper: 80/10/10).
-        baseline_rows: baseline validation rows the gate is fitted on: ``"Nx"`` (N times as many
-            as the personal validation rows, a seeded subsample; default ``"2x"``), ``"all"``,
-            or a row count (>= 5).
+        physics_degree: degree of the physics head's θ in ln V_s (1: a power law a ∝ V_s^k).
+        gate: ``"density-ratio"`` (default: the P head where the driver has data, the B head
+            where the driver's input density is below a quarter of the baseline's) or
+            ``"error-winner"`` (the paper's, labels from the personal validation rows).
+        split: train / validation / held-out fractions of the records (paper: 80/10/10). With
+            few records the validation and held-out sets keep at least 5 records each
+            (:func:`split_sizes`).
+        baseline_rows: baseline validation rows the gate and τ search see: ``"all"`` (default),
+            ``"Nx"`` (N times as many as the personal validation rows, a seeded subsample) or a
+            row count (>= 5).
     """
 
-    p_head: str = "linear"
+    p_head: str = "physics"
     p_hidden: int = 16
+    physics_degree: int = 1
+    gate: str = "density-ratio"
     split: tuple[float, float, float] = (0.8, 0.1, 0.1)
-    baseline_rows: int | str = "2x"
+    baseline_rows: int | str = "all"
 
     def __post_init__(self) -> None:
         require_choice("p_head", self.p_head, P_HEADS)
         require_int("p_hidden", self.p_hidden, minimum=1)
+        require_int("physics_degree", self.physics_degree, minimum=0)
+        require_choice("gate", self.gate, GATES)
         split = tuple(float(f) for f in self.split)
         if (
             len(split) != 3
@@ -75,6 +97,15 @@ class PersonalizeConfig:
             )
         object.__setattr__(self, "split", split)
         baseline_row_count(self.baseline_rows, 10, 10)  # validates
+
+    def train_config(self, base: TrainConfig | None = None) -> TrainConfig:
+        """``base`` (default :class:`~planner.training.config.TrainConfig`) with this P head."""
+        return replace(
+            TrainConfig() if base is None else base,
+            p_head=self.p_head,
+            p_hidden=self.p_hidden if self.p_head == "hidden" else 0,
+            physics_degree=self.physics_degree,
+        )
 
 
 def baseline_row_count(option: int | str, n_val: int, n_available: int) -> int:
@@ -100,11 +131,15 @@ def baseline_row_count(option: int | str, n_val: int, n_available: int) -> int:
     return min(n_available, int(option))
 
 
-def _split_sizes(n: int, split: Sequence[float]) -> tuple[int, int, int]:
-    # The same arithmetic as planner.datasets.Dataset.split.
-    n_train = int(round(split[0] * n))
-    n_val = int(round(split[1] * n))
-    return n_train, n_val, n - n_train - n_val
+def split_sizes(n: int, split: Sequence[float] = (0.8, 0.1, 0.1)) -> tuple[int, int, int]:
+    """Train / validation / held-out sizes of ``n`` records: ``round(f n)`` for validation
+    and held-out, but at least :data:`~planner.training.limits.MIN_GATE_RECORDS` and
+    :data:`MIN_HELD_OUT`, and the rest for training. With the paper's 80/10/10 the floors
+    matter below 50 records: 30 records give 20 / 5 / 5."""
+    n = require_int("n", n, minimum=0)
+    n_val = max(int(round(split[1] * n)), MIN_GATE_RECORDS)
+    n_test = max(int(round(split[2] * n)), MIN_HELD_OUT)
+    return n - n_val - n_test, n_val, n_test
 
 
 @dataclass(frozen=True)
@@ -208,11 +243,11 @@ def load_base(base: Any) -> GatedPlanner | SingleHeadPlanner:
 
 
 def min_records(split: Sequence[float] = (0.8, 0.1, 0.1)) -> int:
-    """Fewest usable records for ``split``: enough to train the P head, fit the gate and hold
-    some out (:data:`planner.training.MIN_TRAIN_RECORDS`,
-    :data:`planner.training.gate.MIN_GATE_RECORDS`, :data:`MIN_HELD_OUT`)."""
+    """Fewest usable records for ``split``: enough to train the P head
+    (:data:`planner.training.MIN_TRAIN_RECORDS`) once :func:`split_sizes` has kept the
+    validation (:data:`planner.training.gate.MIN_GATE_RECORDS`) and held-out
+    (:data:`MIN_HELD_OUT`) records; 18 for the paper's 80/10/10."""
     for n in range(1, 1_000_000):
-        tr, va, te = _split_sizes(n, split)
-        if tr >= MIN_TRAIN_RECORDS and va >= MIN_GATE_RECORDS and te >= MIN_HELD_OUT:
+        if split_sizes(n, split)[0] >= MIN_TRAIN_RECORDS:
             return n
     raise ValueError(f"split {tuple(split)!r} can never give enough records")  # pragma: no cover

@@ -13,7 +13,7 @@ import numpy as np
 
 from lc_env.constants import SPEED_RANGE, kmh_to_mps, mps_to_kmh
 from planner.io import atomic_write_text
-from planner.plotting import pyplot, save_figure
+from planner.plotting import gate_surface, pyplot, save_figure
 
 __all__ = ["write_markdown", "write_gate_figure"]
 
@@ -155,16 +155,16 @@ def write_markdown(report: dict, path: str | os.PathLike[str], figure: str | Non
 
 
 def write_gate_figure(planner, train, val, test, path: str | os.PathLike[str]) -> None:
-    """P_P(u) over u = (V_s, width) with the τ contour and the driver's records (Fig. 3c style)."""
+    """P_P over (V_s, width) with the τ contour and the driver's records (Fig. 3c style;
+    :func:`planner.plotting.gate_surface` says how a density-ratio gate is drawn)."""
     plt = pyplot()
     v = np.linspace(*SPEED_RANGE, 161)
     w = np.linspace(0.0, 245.0, 161)
     V, W = np.meshgrid(v, w)
-    u = np.column_stack([V.ravel(), W.ravel()])
-    P = planner.gate.probability(u).reshape(V.shape)
+    P, label = gate_surface(planner.gate, V, W)
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
     cs = ax.contourf(V, W, P, levels=np.linspace(0, 1, 11), cmap="RdBu_r", vmin=0, vmax=1)
-    fig.colorbar(cs, ax=ax, label="P_P(u): probability the P head wins")
+    fig.colorbar(cs, ax=ax, label=label)
     if P.min() < planner.tau < P.max():
         ax.contour(V, W, P, levels=[planner.tau], colors="k", linewidths=2)
     for ds, marker, label in (

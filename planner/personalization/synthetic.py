@@ -1,7 +1,8 @@
 """Synthetic recorded lane changes with a known ground truth: for tests, demos and studies.
 
-- :func:`synthetic_driver`: a driver who follows a known rule, the oracle at a chosen limit plus
-  Gaussian noise, on a chosen speed band (the record-set form of a CSV a user would bring).
+- :func:`synthetic_driver`: a driver who follows a known rule (:class:`DriverRule`: the oracle
+  at a limit that may vary with speed) plus Gaussian noise, on a chosen speed band (the
+  record-set form of a CSV a user would bring).
 - :func:`write_highd_recording`: a small recording in the published highD layout whose vehicles
   drive at constant speed and change lane along the cubic of eq. (6), so the extraction of
   :mod:`planner.personalization.highd` can be checked against the exact S_x and V_s.
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lc_env.constants import DEFAULT_LANE_WIDTH, SPEED_RANGE_KMH, G
+from lc_env.constants import DEFAULT_LANE_WIDTH, MPS_PER_KMH, SPEED_RANGE_KMH, G
 from lc_env.scenarios.synthetic import sample_synthetic_batch
 from lc_env.validation import require_positive
 from planner.io import atomic_write_text
@@ -26,6 +27,7 @@ from planner.oracle import optimal_sx
 from planner.personalization.recordings import RecordSet
 
 __all__ = [
+    "DriverRule",
     "synthetic_driver",
     "synthetic_scenarios",
     "SyntheticLaneChange",
@@ -49,6 +51,38 @@ def synthetic_scenarios(
     return sample_synthetic_batch(n, seed, lane_width, speed_kmh)
 
 
+@dataclass(frozen=True)
+class DriverRule:
+    """A driver who keeps to the peak lateral-acceleration limit a(V_s) = a_ref·(V_s/V_ref)^k:
+    the optimum of DESIGN.md at that limit, S_x = clip(V_s·√(6 S_y / a(V_s)), S_x,min, S_x,max).
+
+    Attributes:
+        a_ref: the limit at ``reference_speed``, m/s² (default 0.06 g).
+        exponent: k; 0 is one fixed limit, −0.6 a driver whose limit falls with speed.
+        reference_speed: V_ref, m/s (default 100 km/h).
+    """
+
+    a_ref: float = 0.06 * G
+    exponent: float = 0.0
+    reference_speed: float = 100.0 * MPS_PER_KMH
+
+    def __post_init__(self) -> None:
+        require_positive("a_ref", self.a_ref)
+        require_positive("reference_speed", self.reference_speed)
+        if not np.isfinite(self.exponent):
+            raise ValueError(f"exponent must be finite, got {self.exponent!r}")
+
+    def limit(self, speed: object) -> np.ndarray:
+        """a(V_s), m/s², for speeds in m/s."""
+        v = require_positive("speed", speed)
+        return self.a_ref * (v / self.reference_speed) ** self.exponent
+
+    def sx(self, X: np.ndarray, lane_width: float = DEFAULT_LANE_WIDTH) -> np.ndarray:
+        """The rule's S_x (m) for scenarios X (N, 3) [speed m/s, sx_min m, sx_max m]."""
+        X = np.asarray(X, dtype=np.float64)
+        return optimal_sx(X[:, 0], X[:, 1], X[:, 2], self.limit(X[:, 0]), lane_width)
+
+
 def synthetic_driver(
     n: int,
     *,
@@ -58,26 +92,38 @@ def synthetic_driver(
     lane_width: float = DEFAULT_LANE_WIDTH,
     seed: int = 0,
     driver: str = "synthetic",
+    rule: DriverRule | None = None,
+    relative_noise: float = 0.0,
 ) -> RecordSet:
-    """``n`` lane changes of a driver whose S_x is ``optimal_sx(..., a_lim)`` plus
-    N(0, ``noise_std``²) m noise, clipped into the feasible range.
+    """``n`` lane changes of a driver whose S_x is ``rule.sx`` (by default the optimum at the
+    fixed limit ``a_lim``) plus N(0, ``noise_std``²) m and N(0, ``relative_noise``²)·S_x noise,
+    clipped into the feasible range.
 
     Args:
         n: number of lane changes.
-        a_lim: the driver's peak lateral-acceleration limit, m/s² (default 0.06 g).
-        noise_std: standard deviation of the noise on S_x, m.
+        a_lim: the driver's peak lateral-acceleration limit, m/s² (default 0.06 g), when
+            ``rule`` is None.
+        noise_std: standard deviation of the additive noise on S_x, m.
         speed_kmh: the speed band the driver's data covers, km/h.
         lane_width: S_y, m.
         seed: seeds scenarios and noise.
         driver: the driver id written into the records.
+        rule: the driver's :class:`DriverRule` (overrides ``a_lim``).
+        relative_noise: standard deviation of the multiplicative noise (0.05: 5 % of S_x).
     """
-    require_positive("a_lim", a_lim)
+    rule = DriverRule(a_ref=float(require_positive("a_lim", a_lim))) if rule is None else rule
     if not noise_std >= 0:
         raise ValueError(f"noise_std must be >= 0, got {noise_std!r}")
+    if not relative_noise >= 0:
+        raise ValueError(f"relative_noise must be >= 0, got {relative_noise!r}")
     X = synthetic_scenarios(n, speed_kmh, seed, lane_width)
     rng = np.random.default_rng([seed, 1])
-    rule = optimal_sx(X[:, 0], X[:, 1], X[:, 2], a_lim, lane_width)
-    sx = np.clip(rule + rng.normal(0.0, noise_std, len(X)), X[:, 1], X[:, 2])
+    planned = rule.sx(X, lane_width)
+    noise = rng.normal(0.0, noise_std, len(X))
+    if relative_noise > 0:
+        # Drawn after the additive noise, so a driver without it keeps the records it had.
+        noise = noise + planned * rng.normal(0.0, relative_noise, len(X))
+    sx = np.clip(planned + noise, X[:, 1], X[:, 2])
     return RecordSet(
         X=X,
         y=sx,

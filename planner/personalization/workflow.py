@@ -1,9 +1,9 @@
 """Personalize a planner from a driver's own recorded lane changes (paper §IV.E).
 
 A shipped planner (pre-trained on theoretical data) keeps its stage-1 backbone and B head
-unchanged; stage 2 trains a new P head on the driver's lane changes (their observed S_x are the
-targets), and the error-winner gate and τ (eqs. 20–25) decide per input which head to trust, so
-the baseline is kept wherever the driver's data says nothing.
+unchanged; stage 2 fits a new P head to the driver's lane changes (their observed S_x are the
+targets), and a gate and τ (eqs. 20–25) decide per input which head to trust, so the baseline is
+kept wherever the driver's data says nothing.
 
 Pipeline of :func:`personalize_from_records`:
 
@@ -12,18 +12,15 @@ Pipeline of :func:`personalize_from_records`:
    :class:`ReadOptions` say), refusing malformed input or, with ``skip_invalid``, dropping and
    counting it;
 2. check there are enough of them (:func:`min_records`), else say how many are needed;
-3. split them (seeded, 80/10/10 by default): train → P head, validation → early stopping, gate
-   and τ, held-out test → the report's RMSEs;
-4. run :func:`planner.training.stages.personalize` on the base. **The gate's baseline domain:** the
-   gate is fitted on the personal validation rows and on baseline validation rows; the base's
-   baseline validation split has 2,572 rows, which would outvote a driver's few dozen in the
-   logistic regression and keep the P head off even where the driver's data lies (measured:
-   the P head was then used on 0 % of fast-road scenarios, docs/personalization.md). By default
-   (``baseline_rows="2x"``) the gate therefore sees a seeded random subsample of the baseline
-   validation split twice the size of the personal validation split: the baseline rows cover
-   the whole (V_s, width) domain, so away from the driver's data they alone decide (B), while
-   in it the driver's rows are not outvoted. ``"Nx"`` for another multiple, ``"all"``, or a
-   row count are the alternatives;
+3. split them (seeded, 80/10/10 by default, with at least 5 validation and 5 held-out records:
+   :func:`split_sizes`): train → P head, validation → early stopping, gate and τ, held-out test
+   → the report's RMSEs;
+4. run :func:`planner.training.stages.personalize` on the base with the P head and gate of
+   :class:`PersonalizeConfig`. By default the P head is the ``physics`` speed law, fitted
+   censoring-aware, and the gate is the ``density-ratio`` domain classifier: it uses the P head
+   where the driver's inputs are at least a quarter as dense as the baseline's, and the base's
+   B head everywhere else, whatever the P head would say there (the defaults were chosen by
+   measurement: docs/personalization.md, "Choosing the head and the gate");
 5. write, atomically into ``out_dir`` (a failed run leaves an earlier ``out_dir`` as it was):
    the planner (``planner.load(out_dir)``), ``report.md``, ``report.json``, ``gate_region.png``
    and ``records.csv`` (the records used, in the CSV schema).
@@ -40,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from lc_env.constants import MPS_PER_KMH, G, mps_to_kmh
 from lc_env.validation import require_int
 from planner.catalog import resolve_planner
 from planner.datasets import Dataset
@@ -48,6 +46,7 @@ from planner.io import atomic_directory, check_output_path, write_json
 from planner.metrics import head_metrics
 from planner.personalization.options import (
     DATA_FORMATS,
+    GATES,
     MIN_HELD_OUT,
     P_HEADS,
     PersonalizeConfig,
@@ -57,6 +56,7 @@ from planner.personalization.options import (
     load_base,
     min_records,
     read_driver_records,
+    split_sizes,
 )
 from planner.personalization.recordings import RecordSet
 from planner.personalization.report import write_gate_figure, write_markdown
@@ -72,7 +72,9 @@ __all__ = [
     "read_driver_records",
     "load_base",
     "min_records",
+    "split_sizes",
     "P_HEADS",
+    "GATES",
     "DATA_FORMATS",
     "MIN_HELD_OUT",
 ]
@@ -108,7 +110,7 @@ def _require_enough(records: RecordSet, split: tuple[float, float, float]) -> No
         f"({s['read']} read, {s['unselected']} not selected, {s['rejected']} rejected); "
         f"personalization needs at least {needed} with the "
         f"{tr:.0%}/{va:.0%}/{te:.0%} split (>= {MIN_TRAIN_RECORDS} to train the P head, "
-        f">= {MIN_GATE_RECORDS} to fit the gate, >= {MIN_HELD_OUT} held out)"
+        f">= {MIN_GATE_RECORDS} for the gate and tau, >= {MIN_HELD_OUT} held out)"
     )
 
 
@@ -185,11 +187,9 @@ class _Run:
                 "held_out": len(sp.test),
                 "seed": self.seed,
             },
-            "p_head": {
-                "kind": self.config.p_head,
-                "p_hidden": planner.metadata["config"]["p_hidden"],
-            },
+            "p_head": _p_head_report(planner, self.splits.train),
             "gate": {
+                "method": planner.gate.method,
                 "tau": planner.tau,
                 "baseline_rows": len(sp.gate_baseline),
                 "baseline_rows_option": self.config.baseline_rows,
@@ -244,9 +244,10 @@ def personalize_from_records(
         reading: :class:`ReadOptions` (format, driver, time window, ``skip_invalid`` …). Its
             fields may still be passed as keywords here (deprecated).
         config: :class:`PersonalizeConfig` (P head, split, baseline rows of the gate).
-        train_config: :class:`planner.training.TrainConfig` for the P head (its ``p_hidden``
-            is set from ``config.p_head``).
-        gate_config: :class:`planner.training.GateConfig`.
+        train_config: :class:`planner.training.TrainConfig` for the P head (its ``p_head``,
+            ``p_hidden`` and ``physics_degree`` are set from ``config``).
+        gate_config: :class:`planner.training.GateConfig` (its ``method`` is set from
+            ``config.gate``).
         baseline: baseline data for the gate and the report; None regenerates the base's own
             validation and test splits from its artifact.
         seed: seeds the split, the baseline subsample and the P head's training.
@@ -266,13 +267,13 @@ def personalize_from_records(
     records = read_driver_records(data, reading)
     _require_enough(records, config.split)
     base_planner = resolve_planner(base)
-    train_config = replace(
-        TrainConfig() if train_config is None else train_config,
-        p_hidden=0 if config.p_head == "linear" else config.p_hidden,
-    )
-    gate_config = GateConfig() if gate_config is None else gate_config
+    train_config = config.train_config(train_config)
+    gate_config = replace(GateConfig() if gate_config is None else gate_config, method=config.gate)
     baseline = (baseline or BaselineData()).completed(base_planner)
-    train, val, test = records.to_dataset().split(seed, config.split)
+    n = len(records)
+    train, val, test = records.to_dataset().split(
+        seed, tuple(k / n for k in split_sizes(n, config.split))
+    )
     splits = _Splits(
         train, val, test, _gate_baseline(baseline.val, len(val), config.baseline_rows, seed)
     )
@@ -296,6 +297,29 @@ def personalize_from_records(
     } | {"records": records.summary()}
     files = _write_outputs(out, planner, report, records, splits)
     return PersonalizationResult(planner, records, report, out, files)
+
+
+_REPORT_SPEEDS_KMH = (20.0, 50.0, 80.0, 100.0, 120.0)
+
+
+def _p_head_report(planner: GatedPlanner, train: Dataset) -> dict[str, Any]:
+    """The P head's kind and, for a physics head, its speed law and the lateral-acceleration
+    limit it implies at a few speeds (in g; lane width: the training records' median)."""
+    out: dict[str, Any] = {
+        "kind": planner.p_head,
+        "p_hidden": planner.metadata["config"]["p_hidden"],
+    }
+    if planner.law is not None:
+        sy = float(train.lane_width)
+        speeds = np.array(_REPORT_SPEEDS_KMH) * MPS_PER_KMH
+        limits = planner.law.accel_limit(speeds, sy) / G
+        out["law"] = planner.law.to_dict()
+        out["accel_limit_g"] = {f"{v:g} km/h": float(a) for v, a in zip(_REPORT_SPEEDS_KMH, limits)}
+        out["data_speed_kmh"] = [
+            float(mps_to_kmh(train.speed.min())),
+            float(mps_to_kmh(train.speed.max())),
+        ]
+    return out
 
 
 def _legacy_baseline(legacy: dict[str, Any], baseline: BaselineData | None) -> BaselineData | None:

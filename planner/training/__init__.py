@@ -4,8 +4,10 @@
   :class:`DataSpec` (which data);
 - :mod:`~planner.training.model` — the torch network of eqs. (14)–(16);
 - :mod:`~planner.training.loop` — the optimisation loop every stage shares;
-- :mod:`~planner.training.stages` — stage 1, stage 2 and :func:`personalize`;
-- :mod:`~planner.training.gate` — fitting the error-winner gate and choosing τ;
+- :mod:`~planner.training.stages` — stage 1, stage 2, :func:`personalize` and
+  :func:`refit_gate`;
+- :mod:`~planner.training.gate` — fitting the gates (error-winner, density-ratio) and choosing τ;
+- :mod:`~planner.training.physics` — fitting the physics P head's speed law;
 - :mod:`~planner.training.scaling` — fitting the Yeo–Johnson target transform;
 - :mod:`~planner.training.recipe` — the shipped models (``lc-planner train``).
 
@@ -36,6 +38,7 @@ __getattr__, __dir__, __all__ = exports(
         "fit_yeo_johnson": "planner.training.scaling",
         "baseline_splits": _S,
         "personalize": _S,
+        "refit_gate": _S,
         "train_p_head": _S,
         "train_single_head": _S,
         "head_metrics": "planner.metrics",

@@ -7,8 +7,9 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from lc_env.constants import DEFAULT_LANE_WIDTH
-from lc_env.validation import require_float, require_int
+from lc_env.validation import require_choice, require_float, require_int
 from planner.datasets import Dataset, splits_from_source
+from planner.inference.heads import P_HEAD_KINDS
 
 __all__ = ["TrainConfig", "DataSpec"]
 
@@ -20,8 +21,17 @@ class TrainConfig:
     Attributes:
         hidden: backbone widths (paper: 64, 32, 16).
         dropout: p_d (paper: 0).
-        p_hidden: 0 for the paper's linear P head, else the width of the P head's own hidden
-            ReLU layer.
+        p_head: the P head of stage 2 (:data:`planner.inference.heads.P_HEAD_KINDS`):
+            ``"linear"`` (the paper's), ``"hidden"`` (one hidden ReLU layer of ``p_hidden``
+            units), ``"residual"`` (an MLP of widths ``residual_hidden`` on [h_K, x̃] correcting
+            the clamped B output) or ``"physics"`` (a speed law of degree ``physics_degree``,
+            fitted to records; no network). None: ``"hidden"`` if ``p_hidden`` > 0, else
+            ``"linear"`` (how earlier versions chose).
+        p_hidden: the hidden P head's width (None: 16 for ``"hidden"``; resolved to 0 for the
+            other heads).
+        residual_hidden: the residual P head's hidden widths (ours: 64, 32; measured in
+            docs/planner.md, "P heads").
+        physics_degree: degree of θ(ln V_s) of the physics P head (1: a power law a ∝ V_s^k).
         lr_backbone, lr_head: AdamW learning rates (paper: 5e-4 and 1e-3).
         weight_decay: AdamW decoupled weight decay (paper: 1e-4).
         batch_size: minibatch size (paper: 32).
@@ -37,7 +47,10 @@ class TrainConfig:
 
     hidden: tuple[int, ...] = (64, 32, 16)
     dropout: float = 0.0
-    p_hidden: int = 0
+    p_head: str | None = None
+    p_hidden: int | None = None
+    residual_hidden: tuple[int, ...] = (64, 32)
+    physics_degree: int = 1
     lr_backbone: float = 5e-4
     lr_head: float = 1e-3
     weight_decay: float = 1e-4
@@ -57,7 +70,29 @@ class TrainConfig:
             raise ValueError("hidden must name at least one layer width")
         for i, width in enumerate(self.hidden):
             require_int(f"hidden[{i}]", width, minimum=1)
-        require_int("p_hidden", self.p_hidden, minimum=0)
+        if self.p_hidden is not None:
+            require_int("p_hidden", self.p_hidden, minimum=0)
+        head = self.p_head
+        if head is None:
+            head = "hidden" if self.p_hidden else "linear"
+        require_choice("p_head", head, P_HEAD_KINDS)
+        width = self.p_hidden
+        if head == "hidden":
+            width = 16 if width is None else width
+            if width < 1:
+                raise ValueError(f"p_hidden must be >= 1 with p_head='hidden', got {width!r}")
+        elif width:
+            raise ValueError(
+                f"p_hidden applies to p_head='hidden' only, got p_head={head!r}, p_hidden={width!r}"
+            )
+        object.__setattr__(self, "p_head", head)
+        object.__setattr__(self, "p_hidden", int(width or 0))
+        object.__setattr__(self, "residual_hidden", tuple(self.residual_hidden))
+        if not self.residual_hidden:
+            raise ValueError("residual_hidden must name at least one layer width")
+        for i, width in enumerate(self.residual_hidden):
+            require_int(f"residual_hidden[{i}]", width, minimum=1)
+        require_int("physics_degree", self.physics_degree, minimum=0)
         for name in ("batch_size", "max_epochs", "patience", "lr_patience"):
             require_int(name, getattr(self, name), minimum=1)
         for name in ("lr_backbone", "lr_head", "grad_clip", "huber_delta"):
@@ -74,12 +109,15 @@ class TrainConfig:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["hidden"] = list(self.hidden)
+        d["residual_hidden"] = list(self.residual_hidden)
         return d
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> TrainConfig:
         d = dict(d)
         d["hidden"] = tuple(d["hidden"])
+        if "residual_hidden" in d:
+            d["residual_hidden"] = tuple(d["residual_hidden"])
         return cls(**d)
 
 

@@ -1,25 +1,46 @@
 """Fitting the head-gated statistical switch of paper §III.D (eqs. 21, 22 and 25).
 
-- Features u = [V_s (m/s), width = S_x,max − S_x,min (m)] (eq. 20).
-- On validation data of both domains, each row against its own domain's labels, the squared
-  errors e_B, e_P of the two heads (eq. 21) give the error-winner label z = 1[e_P < e_B] (eq. 22).
-- A logistic regression (scikit-learn's ``LogisticRegression``, on u standardised by the
-  validation rows' mean and standard deviation so that its L2 penalty does not depend on units)
-  fitted on (u, z) gives P_P(u) (eq. 23). It is evaluated with numpy at plan time.
-- The P head is used where P_P(u) > τ (eq. 24). τ is the grid value (0.20 to 0.80 in steps of
-  0.02) minimising J(τ) = r_P(τ) + ϖ max(0, r_B(τ) − r_B^S1 − Δ), ϖ = 0.8, Δ = 12 m (eq. 25),
-  where r_P, r_B are the gated planner's RMSE on the personalised and baseline validation sets
-  and r_B^S1 is the stage-1 (B head alone) RMSE on the baseline validation set. When several τ
-  reach the minimum (the validation rows cannot tell them apart) the largest is taken: it sends
-  the fewest unseen inputs to the P head, the conservative choice.
+Two gates (``GateConfig.method``), both a scikit-learn ``LogisticRegression`` evaluated with
+numpy at plan time (:class:`planner.inference.gate.LogisticGate`):
 
-Degenerate labels: a logistic regression needs both classes in z. If every validation row has
-the same winner the gate becomes the constant P_P = 1 (P always wins) or 0 (B always wins), and
-is flagged ``degenerate``; τ is still chosen by J (which then cannot change with τ). Fitting
-needs at least :data:`MIN_GATE_RECORDS` validation rows of each domain.
+- ``"error-winner"`` (the paper's). Features u = [V_s (m/s), width = S_x,max − S_x,min (m)]
+  (eq. 20). On validation data the squared errors e_B, e_P of the two heads (eq. 21) give the
+  error-winner label z = 1[e_P < e_B] (eq. 22). ``label_rows`` says which validation rows:
+  ``"personal"`` (the default, the paper read literally: eq. 21's e_P is "the comfort-priority
+  squared error", so z is computed on the personal validation rows, against their labels) or
+  ``"personal+baseline"`` (both validation sets, each row against its own domain's labels; what
+  this package did before 0.2). On baseline rows the P head almost always loses, so with 2,572
+  baseline against a few hundred personal rows the second reading keeps P_P low everywhere and
+  the planner close to the baseline (docs/planner.md, "The gate's labels"). ``weighting``:
+  ``"none"`` (eq. 23 as written: every labelled row counts once) or ``"error"`` (each row
+  weighted by |e_P − e_B|, the squared error lost at that row by trusting the wrong head; the
+  abstract calls the gate "error-weighted"). Unweighted, a row where the heads differ by a
+  millimetre counts as much as one where they differ by 20 m, and where an accurate P head and
+  the B head both sit on a range bound the gate learns from coin flips; the -plus planners use
+  ``"error"`` (measured in docs/planner.md, "P heads").
+- ``"density-ratio"`` (ours, for a driver's records). A domain classifier on the quadratic
+  features of x = [V_s, S_x,min, S_x,max]: the personal inputs (training and validation rows)
+  against the baseline validation inputs, with equal domain weights. Then P_P(x) =
+  ρ_P / (ρ_P + ρ_B), so P_P < 0.2 means the personal data's density is below a quarter of the
+  baseline's. Its τ is that support threshold, 0.2, not searched: the P head plans wherever the
+  driver has data and the B head everywhere else, whatever the P head would say there. (J's
+  baseline term would measure how far the planner departs from the baseline profile *where the
+  driver has data*, which is what personalizing is for; searched, τ rose to 0.4–0.7 and left up
+  to 40 % of the driver's own speed band to the B head: docs/personalization.md.) J is still
+  computed over the grid and recorded.
 
-The fitted gate is a :class:`planner.inference.gate.LogisticGate`, evaluated with numpy at plan
-time; this module (scikit-learn) is training code.
+Features are standardised by the fitting rows' mean and standard deviation, so that the L2
+penalty does not depend on units. The P head is used where P_P(u) > τ (eq. 24). For the
+error-winner gate τ is the grid value (0.20 to 0.80 in steps of 0.02) minimising J(τ) = r_P(τ) + ϖ max(0, r_B(τ) − r_B^S1 − Δ),
+ϖ = 0.8, Δ = 12 m (eq. 25), where r_P, r_B are the gated planner's RMSE on the personalised and
+baseline validation sets and r_B^S1 is the stage-1 (B head alone) RMSE on the baseline
+validation set. When several τ reach the minimum (the validation rows cannot tell them apart)
+the largest is taken: it sends the fewest unseen inputs to the P head, the conservative choice.
+
+Degenerate labels: a logistic regression needs both classes. If every labelled row has the
+same winner the gate becomes the constant P_P = 1 (P always wins) or 0 (B always wins), and is
+flagged ``degenerate``; τ is still chosen by J (which then cannot change with τ). Fitting needs
+at least :data:`MIN_GATE_RECORDS` validation rows of each domain.
 """
 
 from __future__ import annotations
@@ -30,18 +51,34 @@ from typing import Any
 import numpy as np
 from sklearn.linear_model import LogisticRegression
 
-from lc_env.validation import as_float_array, require_int
-from planner.inference.gate import LogisticGate, gate_features
+from lc_env.validation import as_float_array, require_choice, require_int
+from planner.inference.gate import (
+    GATE_METHODS,
+    SUPPORT_PROBABILITY,
+    LogisticGate,
+    gate_features,
+)
 from planner.training.limits import MIN_GATE_RECORDS
 
 __all__ = [
+    "GATE_METHODS",
+    "LABEL_ROWS",
+    "WEIGHTINGS",
     "GateConfig",
     "GateFit",
     "MIN_GATE_RECORDS",
     "fit_logistic_gate",
+    "fit_density_gate",
     "tau_grid",
     "fit_gate",
 ]
+
+
+LABEL_ROWS = ("personal", "personal+baseline")
+"""Validation rows whose error-winner labels train the gate (see the module notes)."""
+
+WEIGHTINGS = ("none", "error")
+"""How the error-winner gate weighs its rows (see the module notes)."""
 
 
 @dataclass(frozen=True)
@@ -53,8 +90,14 @@ class GateConfig:
         varpi: ϖ > 0, weight of the baseline-protection term of J.
         delta: Δ ≥ 0, tolerated rise of the baseline validation RMSE, m.
         C: inverse L2 regularisation strength of the logistic regression (> 0).
-        class_weight: ``None`` or ``"balanced"`` (scikit-learn's meaning).
+        class_weight: ``None`` or ``"balanced"`` (scikit-learn's meaning) for the error-winner
+            labels. (The density-ratio gate always weighs its two domains equally.)
         max_iter: iteration cap of the lbfgs solver.
+        method: ``"error-winner"`` (the paper's) or ``"density-ratio"``.
+        label_rows: error-winner only: ``"personal"`` (the paper, read literally) or
+            ``"personal+baseline"`` (both validation sets, as before 0.2).
+        weighting: error-winner only: ``"none"`` (the paper) or ``"error"`` (rows weighted by
+            |e_P − e_B|).
     """
 
     tau_min: float = 0.20
@@ -65,6 +108,9 @@ class GateConfig:
     C: float = 1.0
     class_weight: str | None = None
     max_iter: int = 1000
+    method: str = "error-winner"
+    label_rows: str = "personal"
+    weighting: str = "none"
 
     def __post_init__(self) -> None:
         for name in ("tau_min", "tau_max", "tau_step", "varpi", "delta", "C"):
@@ -87,6 +133,9 @@ class GateConfig:
         if self.class_weight not in (None, "balanced"):
             raise ValueError(f"class_weight must be None or 'balanced', got {self.class_weight!r}")
         require_int("max_iter", self.max_iter, minimum=1)
+        require_choice("method", self.method, GATE_METHODS)
+        require_choice("label_rows", self.label_rows, LABEL_ROWS)
+        require_choice("weighting", self.weighting, WEIGHTINGS)
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a JSON-ready dict (recorded in every planner's metadata)."""
@@ -99,24 +148,62 @@ def tau_grid(config: GateConfig) -> np.ndarray:
     return np.round(config.tau_min + config.tau_step * np.arange(n), 9)
 
 
-def fit_logistic_gate(u: np.ndarray, z: np.ndarray, config: GateConfig) -> LogisticGate:
-    """The logistic gate of eq. (23) fitted on features u (N, 2) and labels z (N,) in {0, 1}.
+def _standardised(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    mean = u.mean(axis=0)
+    scale = u.std(axis=0)
+    return mean, np.where(scale > 0, scale, 1.0)
+
+
+def fit_logistic_gate(
+    u: np.ndarray, z: np.ndarray, config: GateConfig, weights: np.ndarray | None = None
+) -> LogisticGate:
+    """The error-winner gate of eq. (23) fitted on features u (N, 2) = [V_s, width] and labels
+    z (N,) in {0, 1}, each row weighted by ``weights`` (N,) ≥ 0 if given (rescaled to mean 1,
+    so that ``config.C`` keeps its meaning; rows of weight 0 do not count).
 
     u is standardised by its own mean and standard deviation first, so that the L2 penalty of
-    scikit-learn's ``LogisticRegression`` does not depend on units. With one class only the gate
-    is the constant P_P = 1 (P always won) or 0 (B always won), flagged ``degenerate``.
+    scikit-learn's ``LogisticRegression`` does not depend on units. With one class only (among
+    the rows that count) the gate is the constant P_P = 1 (P always won) or 0 (B always won),
+    flagged ``degenerate``.
     """
     u = as_float_array("u", u)
     z = np.asarray(z).astype(bool)
-    mean = u.mean(axis=0)
-    scale = u.std(axis=0)
-    scale = np.where(scale > 0, scale, 1.0)
-    if z.all() or not z.any():
-        return LogisticGate(mean, scale, np.zeros(2), 0.0, constant_=float(z.all()))
+    mean, scale = _standardised(u)
+    w = np.ones(len(z)) if weights is None else as_float_array("weights", weights)
+    if w.shape != z.shape or (w < 0).any():
+        raise ValueError(f"weights must be (N,) and >= 0, got shape {w.shape}")
+    counts = w > 0
+    if z[counts].all() or not z[counts].any():
+        constant = float(counts.any() and z[counts].all())
+        return LogisticGate(mean, scale, np.zeros(2), 0.0, constant_=constant)
     lr = LogisticRegression(
         C=config.C, class_weight=config.class_weight, max_iter=config.max_iter
-    ).fit((u - mean) / scale, z.astype(np.int64))
+    ).fit((u - mean) / scale, z.astype(np.int64), sample_weight=w / w.mean())
     return LogisticGate(mean, scale, lr.coef_[0].copy(), float(lr.intercept_[0]))
+
+
+def fit_density_gate(
+    personal_X: np.ndarray, baseline_X: np.ndarray, config: GateConfig
+) -> LogisticGate:
+    """The density-ratio gate: a logistic domain classifier, personal inputs (label 1) against
+    baseline inputs (label 0), each (N, 3) [speed m/s, sx_min m, sx_max m], on quadratic
+    features with equal domain weights, so that P_P(x) = ρ_P(x) / (ρ_P(x) + ρ_B(x))."""
+    Xp = as_float_array("personal_X", personal_X)
+    Xb = as_float_array("baseline_X", baseline_X)
+    u = np.vstack([gate_features(Xp, "quadratic"), gate_features(Xb, "quadratic")])
+    z = np.concatenate([np.ones(len(Xp), np.int64), np.zeros(len(Xb), np.int64)])
+    mean, scale = _standardised(u)
+    lr = LogisticRegression(C=config.C, class_weight="balanced", max_iter=config.max_iter).fit(
+        (u - mean) / scale, z
+    )
+    return LogisticGate(
+        mean,
+        scale,
+        lr.coef_[0].copy(),
+        float(lr.intercept_[0]),
+        features="quadratic",
+        method="density-ratio",
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,14 +255,18 @@ def fit_gate(
     personal: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     baseline: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     config: GateConfig | None = None,
+    *,
+    personal_inputs: np.ndarray | None = None,
 ) -> GateFit:
-    """Fit the error-winner gate and choose τ.
+    """Fit the gate and choose τ.
 
     Args:
         personal, baseline: per validation domain, ``(X, y, pred_B, pred_P)``: inputs (N, 3)
             [speed m/s, sx_min m, sx_max m], that domain's labels S_x (N,) in m, and the B and P
             heads' predictions (N,) in m (already clamped into the range).
         config: gate settings, :class:`GateConfig` defaults when None.
+        personal_inputs: density-ratio gate only: every personal input (M, 3) the P head was
+            trained or validated on (default: the personal validation inputs).
     """
     config = GateConfig() if config is None else config
     arrays = {}
@@ -197,20 +288,37 @@ def fit_gate(
         arrays[domain] = (X, y, pb, pp)
     Xp, yp, pbp, ppp = arrays["personal"]
     Xb, yb, pbb, ppb = arrays["baseline"]
-    # eq. (22): each domain's rows judged against their own labels.
-    zp = (ppp - yp) ** 2 < (pbp - yp) ** 2
-    zb = (ppb - yb) ** 2 < (pbb - yb) ** 2
-    u = np.vstack([gate_features(Xp), gate_features(Xb)])
-    gate = fit_logistic_gate(u, np.concatenate([zp, zb]), config)
-    prob_p = gate.probability(gate_features(Xp))
-    prob_b = gate.probability(gate_features(Xb))
+    # e_P and e_B (eq. 21) on the personal and on the baseline rows, each row against its
+    # own domain's labels, and the error-winner labels z (eq. 22).
+    e_p_pers, e_b_pers = (ppp - yp) ** 2, (pbp - yp) ** 2
+    e_p_base, e_b_base = (ppb - yb) ** 2, (pbb - yb) ** 2
+    zp, zb = e_p_pers < e_b_pers, e_p_base < e_b_base
+    if config.method == "density-ratio":
+        inputs = Xp if personal_inputs is None else personal_inputs
+        gate = fit_density_gate(inputs, Xb, config)
+    else:
+        u, z, regret = gate_features(Xp), zp, np.abs(e_p_pers - e_b_pers)
+        if config.label_rows == "personal+baseline":
+            u = np.vstack([u, gate_features(Xb)])
+            z = np.concatenate([zp, zb])
+            regret = np.concatenate([regret, np.abs(e_p_base - e_b_base)])
+        gate = fit_logistic_gate(u, z, config, regret if config.weighting == "error" else None)
+    prob_p = gate.probability_of(Xp)
+    prob_b = gate.probability_of(Xb)
     taus = tau_grid(config)
+    density = config.method == "density-ratio"
+    if density and not np.isclose(taus, SUPPORT_PROBABILITY).any():
+        # τ is the support threshold (module notes); on the grid so that J records it.
+        taus = np.sort(np.append(taus, SUPPORT_PROBABILITY))
     r_B_S1 = _rmse(pbb, yb)
     r_P = np.array([_rmse(np.where(prob_p > t, ppp, pbp), yp) for t in taus])
     r_B = np.array([_rmse(np.where(prob_b > t, ppb, pbb), yb) for t in taus])
     J = r_P + config.varpi * np.maximum(0.0, r_B - r_B_S1 - config.delta)
-    best = np.flatnonzero(J <= J.min() + 1e-12)
-    tau = float(taus[best[-1]])
+    if density:
+        tau = float(taus[np.isclose(taus, SUPPORT_PROBABILITY)][0])
+    else:
+        best = np.flatnonzero(J <= J.min() + 1e-12)
+        tau = float(taus[best[-1]])
     return GateFit(
         gate=gate,
         tau=tau,

@@ -5,7 +5,9 @@
 
 The P head is linear by default (the paper's). ``p_hidden > 0`` gives it one hidden ReLU layer of
 that width of its own, still on the frozen backbone features. A single-head benchmark is the
-same network without a P head.
+same network without a P head. The residual P head (:func:`residual_head`, see
+:mod:`planner.inference.heads`) is a separate MLP on [h_K, x̃] trained by
+:mod:`planner.training.stages` on the frozen network's outputs.
 
 Parameter names (``backbone.<i>.weight`` …, ``head_b.weight``, ``head_p.0.weight`` …) are the
 tensor names in the safetensors artifacts; :mod:`planner.inference.planners` evaluates the same
@@ -20,13 +22,30 @@ import numpy as np
 import torch
 from torch import nn
 
-__all__ = ["DualHeadMLP"]
+__all__ = ["DualHeadMLP", "residual_head"]
 
 
 def _p_head(width: int, p_hidden: int) -> nn.Sequential:
     if p_hidden > 0:
         return nn.Sequential(nn.Linear(width, p_hidden), nn.ReLU(), nn.Linear(p_hidden, 1))
     return nn.Sequential(nn.Linear(width, 1))
+
+
+def residual_head(width: int, hidden: Sequence[int]) -> nn.Sequential:
+    """The residual P head: [h_K (width), x̃ (3)] → hidden ReLU layers → a correction r.
+
+    Its last layer starts at zero, so before training the P head returns the clamped B output
+    exactly and training only learns how the other profile differs.
+    """
+    layers: list[nn.Module] = []
+    n = int(width) + 3
+    for h in hidden:
+        layers += [nn.Linear(n, int(h)), nn.ReLU()]
+        n = int(h)
+    last = nn.Linear(n, 1)
+    nn.init.zeros_(last.weight)
+    nn.init.zeros_(last.bias)
+    return nn.Sequential(*layers, last)
 
 
 class DualHeadMLP(nn.Module):

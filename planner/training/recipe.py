@@ -2,14 +2,22 @@
 
 Benchmark 1 is by definition the single-head network of the planner's configuration trained on
 the baseline data only, which is exactly stage 1; so stage 1 is trained once, shipped as
-``benchmark-1``, and both personalised planners are built on that same backbone. Benchmarks 2
-and 3 are the same single-head network trained on the comfort and mobility data.
+``benchmark-1``, and every personalised planner is built on that same backbone (or on a stage 1
+given as ``stage1``, e.g. the shipped ``benchmark-1``, reused bit for bit). Benchmarks 2 and 3
+are the same single-head network trained on the comfort and mobility data.
+
+What differs between the gated planners (:data:`VARIANTS`): ``planner-pcomf`` /
+``planner-pmobi`` are the paper's, read literally (the linear P head, or the head ``config``
+names, and the error-winner gate as ``gate_config`` says, by default labels from the personal
+validation rows, unweighted); the ``-plus`` planners have the residual P head and an
+error-weighted gate (:mod:`planner.training.gate`), the rest being the same.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import asdict
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, replace
+from types import MappingProxyType
 
 from planner.catalog import SHIPPED, SHIPPED_PLANNERS
 from planner.datasets import Dataset
@@ -18,13 +26,62 @@ from planner.training.config import DataSpec, TrainConfig
 from planner.training.gate import GateConfig
 from planner.training.stages import train_p_head, train_single_head
 
-__all__ = ["MODEL_NAMES", "train_models"]
+__all__ = ["MODEL_NAMES", "STAGE1", "VARIANTS", "Variant", "train_models", "check_stage1"]
 
 MODEL_NAMES = SHIPPED_PLANNERS
 """The shipped planners, in training order."""
 
 STAGE1 = "benchmark-1"
 """The shipped name of the stage-1 network."""
+
+
+@dataclass(frozen=True)
+class Variant:
+    """How a gated planner departs from the configuration given to :func:`train_models`.
+
+    Attributes:
+        p_head: the P head kind, or None for the one ``config`` names.
+        weighting: the gate's row weighting, or None for ``gate_config``'s.
+    """
+
+    p_head: str | None = None
+    weighting: str | None = None
+
+    def train_config(self, config: TrainConfig) -> TrainConfig:
+        return config if self.p_head is None else replace(config, p_head=self.p_head, p_hidden=0)
+
+    def gate_config(self, config: GateConfig) -> GateConfig:
+        return config if self.weighting is None else replace(config, weighting=self.weighting)
+
+
+VARIANTS: Mapping[str, Variant] = MappingProxyType(
+    {
+        "planner-pcomf": Variant(),
+        "planner-pmobi": Variant(),
+        "planner-pcomf-plus": Variant(p_head="residual", weighting="error"),
+        "planner-pmobi-plus": Variant(p_head="residual", weighting="error"),
+    }
+)
+"""Each gated planner's :class:`Variant`."""
+
+
+def check_stage1(stage1: SingleHeadPlanner, data: DataSpec) -> SingleHeadPlanner:
+    """``stage1`` if it is a single-head network trained on ``data``'s baseline source, else a
+    ``ValueError`` saying what differs (a gated planner's stage 1 must have seen that data for
+    its metadata, its baseline validation split and Δ to mean what they say)."""
+    if not isinstance(stage1, SingleHeadPlanner):
+        raise ValueError(
+            f"stage1 must be a single-head planner (a benchmark-1 artifact), got "
+            f"{type(stage1).__name__}"
+        )
+    want = data.source("baseline")
+    got = stage1.metadata.get("source")
+    if got != want:
+        raise ValueError(
+            f"stage1 {stage1.name!r} was trained on {got!r}, not on this run's baseline data "
+            f"{want!r}"
+        )
+    return stage1
 
 
 class _Splits:
@@ -48,15 +105,19 @@ def train_models(
     data: DataSpec | None = None,
     seed: int = 0,
     progress: bool = True,
+    stage1: SingleHeadPlanner | None = None,
 ) -> dict[str, GatedPlanner | SingleHeadPlanner]:
     """Train the named shipped models (any subset of :data:`MODEL_NAMES`), sharing stage 1.
 
     Stage 1 (backbone + B head on the baseline split) is trained once if ``benchmark-1`` or a
-    gated planner is asked for. Every model records its per-stage wall time and epochs in
+    gated planner is asked for, unless ``stage1`` gives it (checked by :func:`check_stage1`;
+    then every gated planner's backbone and B head are ``stage1``'s arrays, and ``benchmark-1``
+    is ``stage1`` itself). Every model records its per-stage wall time and epochs in
     ``metadata["stages"]`` and the data it saw in ``metadata["data_spec"]``. Returns the models
     in training order.
     """
     config = TrainConfig() if config is None else config
+    gate_config = GateConfig() if gate_config is None else gate_config
     data = DataSpec() if data is None else data
     unknown = [n for n in names if n not in MODEL_NAMES]
     if unknown or not names:
@@ -65,8 +126,11 @@ def train_models(
     splits = _Splits(data)
     common = {"config": config, "seed": seed, "progress": progress}
     out: dict[str, GatedPlanner | SingleHeadPlanner] = {}
-    stage1 = None
-    if any(n == STAGE1 or SHIPPED[n].kind == "gated" for n in names):
+    if stage1 is not None:
+        stage1 = check_stage1(stage1, data)
+        if STAGE1 in names:
+            out[STAGE1] = stage1
+    elif any(n == STAGE1 or SHIPPED[n].kind == "gated" for n in names):
         tr, va, te = splits("baseline")
         stage1 = train_single_head(
             tr, va, name=STAGE1, test=te, source=data.source("baseline"), **common
@@ -79,9 +143,11 @@ def train_models(
         if SHIPPED[name].kind == "gated":
             tr, va, te = splits(profile)
             _, bva, bte = splits("baseline")
+            variant = VARIANTS[name]
             out[name] = train_p_head(
-                stage1, tr, va, bva, gate_config=gate_config, name=name, test=te,
-                baseline_test=bte, source=data.source(profile), **common,
+                stage1, tr, va, bva, gate_config=variant.gate_config(gate_config), name=name,
+                test=te, baseline_test=bte, source=data.source(profile),
+                **{**common, "config": variant.train_config(config)},
             )  # fmt: skip
         elif name != STAGE1:
             tr, va, te = splits(profile)

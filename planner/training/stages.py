@@ -2,8 +2,10 @@
 
 - :func:`train_single_head` — stage 1 (backbone + B head on the baseline data); trained on one
   comfort or mobility dataset instead, the same function gives Benchmarks 2 and 3.
-- :func:`train_p_head` — stage 2: a P head on the frozen backbone, then the gate and τ.
+- :func:`train_p_head` — stage 2: a P head on the frozen backbone (linear as the paper's, hidden,
+  residual or physics: :mod:`planner.inference.heads`), then the gate and τ.
 - :func:`personalize` — stage 2 on top of an existing planner (e.g. recorded lane changes).
+- :func:`refit_gate` — another gate for a trained planner, its heads unchanged.
 
 Optimisation follows the paper (:mod:`planner.training.loop`): Huber loss on Yeo–Johnson
 targets, AdamW (1e-3 heads, 5e-4 backbone, weight decay 1e-4), batch 32, gradient-norm clipping
@@ -11,7 +13,9 @@ at 1.0, ReduceLROnPlateau on the validation loss and early stopping (patience 10
 restores the best weights, under an epoch cap; what the paper leaves open is in
 :class:`~planner.training.config.TrainConfig`.
 
-Stage 2 computes the frozen backbone's features once and trains the head on them alone (fast).
+Stage 2 computes the frozen backbone's features once and trains the head on them alone (fast);
+a residual head also gets x̃ and the clamped B output, a physics head is a least-squares fit
+(:mod:`planner.training.physics`).
 The backbone is in eval mode during stage 2, so with dropout p_d > 0 its features are the
 deterministic ones the planner uses at inference.
 """
@@ -33,12 +37,14 @@ from planner.inference import (
     SingleHeadPlanner,
     YeoJohnson,
 )
+from planner.inference.heads import SpeedLaw
 from planner.metrics import head_metrics
 from planner.training.config import TrainConfig
 from planner.training.gate import GateConfig, GateFit, fit_gate
 from planner.training.limits import MIN_GATE_RECORDS, MIN_TRAIN_RECORDS
 from planner.training.loop import StageReport, as_tensor, fit, torch_threads
-from planner.training.model import DualHeadMLP
+from planner.training.model import DualHeadMLP, residual_head
+from planner.training.physics import fit_speed_law
 from planner.training.scaling import fit_yeo_johnson
 
 __all__ = [
@@ -46,6 +52,7 @@ __all__ = [
     "train_single_head",
     "train_p_head",
     "personalize",
+    "refit_gate",
     "baseline_splits",
 ]
 
@@ -161,7 +168,27 @@ def _stage1_of(base: Any) -> _Stage1:
     return _Stage1(base.input_scaler, yj_b, weights)
 
 
-def _train_head(
+@dataclass(frozen=True)
+class _TrainedHead:
+    """A stage-2 P head: its tensors (none for ``physics``), its speed law (``physics`` only),
+    the P domain's transform (None for ``physics``) and the stage's report."""
+
+    kind: str
+    tensors: dict[str, np.ndarray]
+    law: SpeedLaw | None
+    yj_p: YeoJohnson | None
+    report: Any
+
+
+def _frozen_network(s1: _Stage1, config: TrainConfig, fresh_p_head: int | None) -> DualHeadMLP:
+    net = DualHeadMLP.from_numpy(s1.weights, dropout=config.dropout, fresh_p_head=fresh_p_head)
+    net.eval()
+    for p in (*net.backbone.parameters(), *net.head_b.parameters()):
+        p.requires_grad_(False)
+    return net
+
+
+def _train_network_head(
     s1: _Stage1,
     yj_p: YeoJohnson,
     data: _Stage2Data,
@@ -170,36 +197,68 @@ def _train_head(
     desc: str,
     progress: bool,
 ) -> tuple[dict[str, np.ndarray], StageReport]:
-    """A fresh P head trained on the frozen backbone's features; its arrays and the report."""
+    """A fresh linear, hidden or residual P head trained on the frozen network's outputs."""
+    residual = config.p_head == "residual"
+    b_head = SingleHeadPlanner(s1.scaler, s1.yj_b, s1.weights) if residual else None
+
+    def head_inputs(net: DualHeadMLP, ds: Dataset) -> torch.Tensor:
+        xt = as_tensor(s1.scaler.transform(ds.X))
+        with torch.no_grad():
+            h = net.features(xt)
+        if not residual:
+            return h
+        # [h_K, x̃, T_P(clamped B output)]: the head sees the first two, adds to the third.
+        base = yj_p.transform(np.clip(b_head.predict_raw(ds.X), ds.X[:, 1], ds.X[:, 2]))
+        return torch.cat([h, xt, as_tensor(base)[:, None]], dim=1)
+
     with torch_threads(config.num_threads), torch.random.fork_rng(devices=[]):
         torch.manual_seed(int(seed))
-        net = DualHeadMLP.from_numpy(
-            s1.weights, dropout=config.dropout, fresh_p_head=config.p_hidden
-        )
-        net.eval()
-        for p in (*net.backbone.parameters(), *net.head_b.parameters()):
-            p.requires_grad_(False)
-        with torch.no_grad():
-            h_train = net.features(as_tensor(s1.scaler.transform(data.train.X)))
-            h_val = net.features(as_tensor(s1.scaler.transform(data.val.X)))
-        head = net.head_p
+        if residual:
+            net = _frozen_network(s1, config, None)
+            head = residual_head(net.hidden[-1], config.residual_hidden)
+
+            def forward(z: torch.Tensor) -> torch.Tensor:
+                return z[:, -1] + head(z[:, :-1]).squeeze(-1)
+        else:
+            net = _frozen_network(s1, config, config.p_hidden)
+            head = net.head_p
+
+            def forward(z: torch.Tensor) -> torch.Tensor:
+                return head(z).squeeze(-1)
+
         report = fit(
-            lambda h: head(h).squeeze(-1),
+            forward,
             [head],
             [{"params": list(head.parameters()), "lr": config.lr_head}],
-            (h_train, as_tensor(yj_p.transform(data.train.y))),
-            (h_val, as_tensor(yj_p.transform(data.val.y))),
+            (head_inputs(net, data.train), as_tensor(yj_p.transform(data.train.y))),
+            (head_inputs(net, data.val), as_tensor(yj_p.transform(data.val.y))),
             config,
             seed,
             desc,
             progress,
         )
-    return {k: v for k, v in net.to_numpy().items() if k.startswith("head_p.")}, report
+    tensors = {
+        f"head_p.{k}": v.detach().cpu().numpy().astype(np.float32)
+        for k, v in head.state_dict().items()
+    }
+    return tensors, report
+
+
+def _train_head(
+    s1: _Stage1, data: _Stage2Data, config: TrainConfig, seed: int, desc: str, progress: bool
+) -> _TrainedHead:
+    """Stage 2's P head of ``config.p_head`` on ``data.train``."""
+    if config.p_head == "physics":
+        law, report = fit_speed_law(data.train.X, data.train.y, config.physics_degree)
+        return _TrainedHead("physics", {}, law, None, report)
+    yj_p = fit_yeo_johnson(data.train.y)
+    tensors, report = _train_network_head(s1, yj_p, data, config, seed, desc, progress)
+    return _TrainedHead(config.p_head, tensors, None, yj_p, report)
 
 
 def _fit_gate_for(
     s1: _Stage1,
-    yj_p: YeoJohnson,
+    head: _TrainedHead,
     weights: dict[str, np.ndarray],
     data: _Stage2Data,
     gate_config: GateConfig,
@@ -207,14 +266,21 @@ def _fit_gate_for(
     """The gate and τ from both heads' clamped predictions on the two validation sets."""
     # A provisional planner (its gate is never used) gives numpy head predictions for the fit.
     dummy_gate = LogisticGate(np.zeros(2), np.ones(2), np.zeros(2), 0.0, constant_=0.0)
-    provisional = GatedPlanner(s1.scaler, s1.yj_b, yj_p, weights, dummy_gate, 1.0, {})
+    provisional = GatedPlanner(
+        s1.scaler, s1.yj_b, head.yj_p, weights, dummy_gate, 1.0, {}, head.kind, head.law
+    )
 
     def clamped_heads(ds: Dataset) -> tuple:
         raw_b, raw_p = provisional.head_predictions(ds.X)
         lo, hi = ds.X[:, 1], ds.X[:, 2]
         return ds.X, ds.y, np.clip(raw_b, lo, hi), np.clip(raw_p, lo, hi)
 
-    return fit_gate(clamped_heads(data.val), clamped_heads(data.baseline_val), gate_config)
+    return fit_gate(
+        clamped_heads(data.val),
+        clamped_heads(data.baseline_val),
+        gate_config,
+        personal_inputs=np.vstack([data.train.X, data.val.X]),
+    )
 
 
 def _stage2_metadata(
@@ -225,7 +291,7 @@ def _stage2_metadata(
     config: TrainConfig,
     gate_config: GateConfig,
     seed: int,
-    report: StageReport,
+    head: _TrainedHead,
     gate: GateFit,
 ) -> dict[str, Any]:
     base_meta = dict(base.metadata)
@@ -249,8 +315,9 @@ def _stage2_metadata(
         "seed": int(seed),
         "stages": {
             "stage1": (base_meta.get("stages") or {}).get("stage1"),
-            "stage2": report.to_dict(),
+            "stage2": head.report.to_dict(),
         },
+        "p_head": {"kind": head.kind, "law": None if head.law is None else head.law.to_dict()},
         "gate": gate.summary(),
     }
 
@@ -285,9 +352,11 @@ def train_p_head(
     """Stage 2: a new P head on ``base``'s frozen backbone, then the gate and τ (eqs. 20–25).
 
     ``base``'s backbone, B head, input scaler and B-domain Yeo–Johnson transform are reused
-    unchanged (bit-identical). The P-domain transform is fitted on ``train.y``; early stopping
-    watches ``val``. The gate is fitted on ``val`` (against its labels) and ``baseline_val``
-    (against the baseline labels). ``test`` / ``baseline_test`` are only evaluated.
+    unchanged (bit-identical). ``config.p_head`` picks the P head. The P-domain transform is
+    fitted on ``train.y`` (network heads); early stopping watches ``val``. The gate
+    (``gate_config``, :mod:`planner.training.gate`) is fitted on ``val`` and, for the τ search,
+    ``baseline_val`` (against the baseline labels). ``test`` / ``baseline_test`` are only
+    evaluated.
     """
     config = TrainConfig() if config is None else config
     gate_config = GateConfig() if gate_config is None else gate_config
@@ -299,16 +368,17 @@ def train_p_head(
         baseline_test,
     )
     s1 = _stage1_of(base)
-    yj_p = fit_yeo_johnson(data.train.y)
-    head, report = _train_head(
-        s1, yj_p, data, config, seed, f"{name}: P head ({data.train.profile})", progress
+    head = _train_head(
+        s1, data, config, seed, f"{name}: {config.p_head} P head ({data.train.profile})", progress
     )
     # The backbone and B head are the base's own arrays, reused as they are (bit-identical);
-    # only the P head comes from the trained network.
-    weights = {**s1.weights, **head}
-    gate = _fit_gate_for(s1, yj_p, weights, data, gate_config)
-    meta = _stage2_metadata(base, name, data, source, config, gate_config, seed, report, gate)
-    planner = GatedPlanner(s1.scaler, s1.yj_b, yj_p, weights, gate.gate, gate.tau, meta)
+    # only the P head comes from stage 2.
+    weights = {**s1.weights, **head.tensors}
+    gate = _fit_gate_for(s1, head, weights, data, gate_config)
+    meta = _stage2_metadata(base, name, data, source, config, gate_config, seed, head, gate)
+    planner = GatedPlanner(
+        s1.scaler, s1.yj_b, head.yj_p, weights, gate.gate, gate.tau, meta, head.kind, head.law
+    )
     meta["metrics"] = _stage2_metrics(planner, data)
     return planner
 
@@ -329,7 +399,7 @@ def personalize(
     The base's backbone, B head, input scaler and B-domain Yeo–Johnson transform are kept
     bit-identical; a new P head (and P-domain transform) is trained on ``train`` (its ``y`` are
     the S_x to imitate, e.g. observed lane changes; ``a_lim`` may be NaN), early-stopped on
-    ``val``, and the gate and τ are fitted on ``val`` plus the baseline validation data.
+    ``val``, and the gate and τ are fitted on ``val`` and the baseline validation data.
 
     Args:
         base: a planner with a backbone and B head (a :class:`GatedPlanner`, or a
@@ -339,7 +409,7 @@ def personalize(
             same head wins, the gate becomes a constant (see :mod:`planner.training.gate`).
         baseline_val: the baseline validation data; None regenerates the base's baseline
             validation split deterministically from the data source stored in its artifact.
-        config: :class:`TrainConfig` (its ``p_hidden`` picks the P head; the backbone settings
+        config: :class:`TrainConfig` (its ``p_head`` picks the P head; the backbone settings
             are those of the base and are not used).
         gate_config: :class:`planner.training.gate.GateConfig`.
         seed: seeds the P head's initialisation and the batch order.
@@ -364,6 +434,41 @@ def personalize(
     )
     planner.metadata["personalized_from"] = base.name
     return planner
+
+
+def refit_gate(
+    planner: GatedPlanner, gate_config: GateConfig, *, name: str | None = None
+) -> GatedPlanner:
+    """``planner`` with its gate and τ fitted again under ``gate_config``, its heads unchanged,
+    on the validation splits its artifact records (its personal data source and the baseline
+    source of its stage 1; a density-ratio gate also uses the personal training split).
+
+    For trying another gate without retraining (docs/planner.md, "The gate"). A planner
+    personalised from records does not record a regenerable source: refit it with
+    :func:`personalize` instead.
+    """
+    if not isinstance(planner, GatedPlanner):
+        raise ValueError(f"planner must be a GatedPlanner, got {type(planner).__name__}")
+    source = planner.metadata.get("source")
+    if not source or source.get("profile") not in ("comfort", "mobility", "baseline"):
+        raise ValueError(
+            f"planner {planner.name!r} does not record a regenerable data source; refit its gate "
+            "with planner.training.personalize"
+        )
+    train, val, _ = splits_from_source(source)
+    data = _Stage2Data(train, val, baseline_splits(planner)[0])
+    head = _TrainedHead(planner.p_head, {}, planner.law, planner.yj_p, None)
+    s1 = _Stage1(planner.input_scaler, planner.yj_b, {})
+    fit = _fit_gate_for(s1, head, dict(planner.weights), data, gate_config)
+    meta = dict(planner.metadata)
+    meta["name"] = name or f"{planner.name} (gate refitted)"
+    meta["gate_config"] = gate_config.to_dict()
+    meta["gate"] = fit.summary()
+    meta.pop("metrics", None)
+    return GatedPlanner(
+        planner.input_scaler, planner.yj_b, planner.yj_p, dict(planner.weights), fit.gate,
+        fit.tau, meta, planner.p_head, planner.law,
+    )  # fmt: skip
 
 
 def baseline_splits(base: GatedPlanner | SingleHeadPlanner) -> tuple[Dataset, Dataset]:

@@ -56,8 +56,9 @@ def summary_rows(models: dict) -> list[dict]:
 
 def table(rows: list[dict]) -> str:
     """The rows of :func:`summary_rows` as a fixed-width text table with a legend."""
+    w = max([14, *(len(r["model"]) + 2 for r in rows)])
     head = (
-        f"{'model':<14}{'head':<7}{'data':<10}{'val RMSE':>9}{'val MAE':>9}"
+        f"{'model':<{w}}{'head':<7}{'data':<10}{'val RMSE':>9}{'val MAE':>9}"
         f"{'test RMSE':>10}{'test MAE':>9}{'clamped':>8}{'epochs':>7}{'time s':>8}{'tau':>6}"
     )
     lines = [head, "-" * len(head)]
@@ -67,7 +68,7 @@ def table(rows: list[dict]) -> str:
         seconds = "" if r["seconds"] is None else f"{r['seconds']:.1f}"
         tau = "" if r["tau"] is None else f"{r['tau']:.2f}"
         lines.append(
-            f"{r['model']:<14}{r['head']:<7}{r['data']:<10}{_fmt(r['val'], 'rmse')}"
+            f"{r['model']:<{w}}{r['head']:<7}{r['data']:<10}{_fmt(r['val'], 'rmse')}"
             f"{_fmt(r['val'], 'mae')} {_fmt(t, 'rmse')}{_fmt(t, 'mae')}"
             f"{(t or r['val'])['clamped']:>8}{epochs:>7}{seconds:>8}{tau:>6}"
         )
