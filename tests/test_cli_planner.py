@@ -19,13 +19,52 @@ def trained(tmp_path_factory):
 @pytest.mark.slow
 def test_train_writes_all_models_table_and_figures(trained, capsys):
     out, figs = trained
-    names = {"planner-pcomf", "planner-pmobi", "benchmark-1", "benchmark-2", "benchmark-3"}
+    gated = {"planner-pcomf", "planner-pmobi", "planner-pcomf-plus", "planner-pmobi-plus"}
+    names = gated | {"benchmark-1", "benchmark-2", "benchmark-3"}
     assert {p.name for p in out.iterdir()} == names
     meta = json.loads((out / "planner-pcomf" / "planner.json").read_text())
     assert meta["kind"] == "gated" and 0.2 <= meta["tau"] <= 0.8
+    assert (
+        meta["p_head"]["kind"] == "linear"
+        and meta["metadata"]["gate_config"]["weighting"] == "none"
+    )
     assert "lc-planner train --models planner-pcomf" in meta["metadata"]["reproduce"]
-    assert {p.name for p in figs.iterdir()} == {"fig3-planner-pcomf.png", "fig3-planner-pmobi.png"}
+    plus = json.loads((out / "planner-pcomf-plus" / "planner.json").read_text())
+    assert plus["p_head"]["kind"] == "residual"
+    assert plus["metadata"]["gate_config"]["weighting"] == "error"
+    assert {p.name for p in figs.iterdir()} == {f"fig3-{n}.png" for n in gated}
     assert (figs / "fig3-planner-pcomf.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_train_reuses_a_stage1_bit_for_bit(trained, tmp_path, capsys):
+    out, _ = trained
+    argv = ["train", "--models", "planner-pmobi", "--stage1", str(out / "benchmark-1")]
+    argv += ["--out", str(tmp_path / "m"), "--no-progress", "--n-baseline", "600"]
+    argv += ["--n-comfort", "200", "--n-mobility", "200", "--max-epochs", "3"]
+    assert main(argv) == 0
+    from planner.catalog import load
+
+    stage1, planner = load(out / "benchmark-1"), load(tmp_path / "m" / "planner-pmobi")
+    for k, v in stage1.weights.items():
+        assert planner.weights[k].tobytes() == v.tobytes(), k
+    # The same seeds give the same P head as training stage 1 afresh did.
+    before = load(out / "planner-pmobi")
+    assert (
+        planner.weights["head_p.0.weight"].tobytes() == before.weights["head_p.0.weight"].tobytes()
+    )
+
+
+def test_train_refuses_a_stage1_of_other_data(trained, tmp_path, capsys):
+    out, _ = trained
+    argv = ["train", "--models", "planner-pcomf", "--stage1", str(out / "benchmark-1")]
+    argv += ["--out", str(tmp_path / "m"), "--no-progress", "--n-baseline", "700"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--stage1" in err[0] and "not on this run's baseline data" in err[0]
+    assert not (tmp_path / "m").exists()
+    argv[4] = str(out / "planner-pcomf")  # a gated planner is not a stage-1 network
+    assert main(argv) == 2
+    assert "single-head planner" in capsys.readouterr().err
 
 
 def test_plan_with_a_model_path(trained, capsys):

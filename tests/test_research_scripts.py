@@ -16,7 +16,7 @@ SCRIPTS = sorted(p.stem for p in RESEARCH.glob("*.py"))
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 8
+    assert len(SCRIPTS) == 10
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -43,11 +43,41 @@ def test_planner_training_speed(capsys):
 
 
 def test_personalize_synthetic(tmp_path, capsys):
-    out = tmp_path / "p.json"
-    argv = ["--n", "60", "--seeds", "0", "--eval-n", "50", "--max-epochs", "20", "--json", str(out)]
+    out, md = tmp_path / "p.json", tmp_path / "p.md"
+    argv = ["--sizes", "30", "300", "--seeds", "0", "--eval-n", "100", "--heads", "physics",
+            "linear", "--max-epochs", "10", "--json", str(out), "--markdown", str(md)]  # fmt: skip
     assert load_script("personalize_synthetic").main(argv) == 0
-    assert "held-out records" in capsys.readouterr().out
-    assert "data (80-120 km/h)" in json.loads(out.read_text())["summary"]
+    printed = capsys.readouterr().out
+    assert "target fixed, 300 records" in printed and "NOT MET" not in printed
+    payload = json.loads(out.read_text())
+    assert len(payload["runs"]) == 2 * 2 * 2  # drivers × sizes × heads
+    assert all(t["met"] for t in payload["targets"]) and len(payload["targets"]) == 5
+    assert "| fixed | physics | density-ratio |" in md.read_text()
+
+
+def test_study_targets(tmp_path, capsys):
+    if not SHIPPED["planner-pcomf-plus"].path.is_dir():
+        pytest.skip("the shipped planners are not in this checkout")
+    out = tmp_path / "s.json"
+    code = load_script("study_targets").main(["--episodes", "300", "--json", str(out)])
+    targets = json.loads(out.read_text())["targets"]
+    assert code == (0 if all(t["met"] for t in targets) else 1)
+    assert len(targets) == 11 and "planner-pcomf mean peak" in capsys.readouterr().out
+
+
+def test_gate_variants(tmp_path):
+    if not SHIPPED["planner-pcomf"].path.is_dir():
+        pytest.skip("the shipped planners are not in this checkout")
+    out = tmp_path / "g.json"
+    argv = ["--episodes", "200", "--variants", "literal", "both-sets", "--json", str(out)]
+    assert load_script("gate_variants").main(argv) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert len(rows) == 4 * 2
+    literal = next(r for r in rows if r["planner"] == "planner-pcomf" and r["variant"] == "literal")
+    # The literal reading reproduces the shipped planner's own gate.
+    from planner.catalog import load_pretrained
+
+    assert literal["tau"] == load_pretrained("planner-pcomf").tau
 
 
 def test_compare_sb3_renders_and_trains(tmp_path):

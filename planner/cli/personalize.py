@@ -232,9 +232,16 @@ def _print_summary(report: dict, out_dir: Any) -> None:
     print(f"{report['gate']['method']} gate, tau = {report['gate']['tau']:.2f}")
     limits = report["p_head"].get("accel_limit_g")
     if limits:
-        lo, hi = report["p_head"]["data_speed_kmh"]
         shown = ", ".join(f"{a:.3f} g at {v}" for v, a in limits.items())
-        print(f"physics P head (records at {lo:.0f}-{hi:.0f} km/h): effective limit {shown}")
+        print(
+            f"physics P head: the records imply an effective lateral-acceleration limit of {shown}"
+        )
+    out = report.get("outside_support") or {}
+    if out.get("n"):
+        print(
+            f"outside the records' support ({out['n']} of {out['of']} baseline test inputs): "
+            f"B head used on {out['b_head_share']:.1%}"
+        )
     print(f"planner + report -> {out_dir}")
 
 

@@ -11,7 +11,7 @@ has a warm-up and repeats and is reported as min / median / max (:mod:`planner.p
 | highway ``"predict"`` episodes/s | raw ``highway-fast-v0`` resets/s | ≥ 0.75× |
 | highway ``"simulate"`` episodes/s | the same | report |
 | async vector env, 2 workers | single process | report scaling |
-| training all five models at paper settings (``--training``) | — | ≤ 10 min |
+| training the paper's five models at paper settings (``--training``) | — | ≤ 10 min |
 | fresh process: import + ``load_pretrained`` + first ``plan`` | — | ≤ 0.5 s, no torch / sklearn |
 | peak memory of that process | — | report |
 """
@@ -56,7 +56,8 @@ class PerfArgs:
         single_calls: timed single ``plan()`` / exhaustive calls.
         synthetic_episodes, highway_episodes, simulate_episodes: episodes per timed run.
         repeat: timed runs per figure.
-        training: also time the training of all five models at paper settings (minutes).
+        training: also time the training of the paper's five models at paper settings
+            (minutes).
         model: the planner measured.
         seed: seeds the scenarios.
     """
@@ -245,11 +246,12 @@ def measure_startup(args: PerfArgs) -> dict[str, Any]:
 
 
 def measure_training(args: PerfArgs) -> dict[str, Any]:
-    """Train all five models at paper settings (seed 0, as shipped) and time each stage."""
-    from planner.training import train_models  # torch: only when training is measured
+    """Train the paper's five models at paper settings (seed 0, as shipped) and time each stage
+    (the -plus planners, not among them, add about 3 minutes each)."""
+    from planner.training.recipe import PAPER_MODELS, train_models  # torch: only when measured
 
     t0 = time.perf_counter()
-    models = train_models(seed=args.seed, progress=True)
+    models = train_models(PAPER_MODELS, seed=args.seed, progress=True)
     total = time.perf_counter() - t0
     # Per-stage wall time and epochs (the per-epoch loss curves stay in the artifacts).
     stages = {
@@ -281,7 +283,9 @@ def run_perf(args: PerfArgs) -> dict[str, Any]:
         ("startup", "fresh-process start-up", measure_startup),
     ]
     if args.training:
-        steps.append(("training", "training of all five models (minutes)", measure_training))
+        steps.append(
+            ("training", "training of the paper's five models (minutes)", measure_training)
+        )
     for i, (key, what, measure_fn) in enumerate(steps, 1):
         # The run takes minutes: say what is being measured (on stderr, away from the table).
         print(f"[{i}/{len(steps)}] {what} ...", file=sys.stderr, flush=True)

@@ -32,6 +32,13 @@ def _fmt(v: Any, digits: int = 2) -> str:
 def _header(report: dict) -> list[str]:
     p_head, data = report["p_head"], report["data"]
     hidden = f" ({p_head['p_hidden']} hidden units)" if p_head["p_hidden"] else ""
+    if p_head.get("accel_limit_g"):
+        lo, hi = p_head["data_speed_kmh"]
+        limits = ", ".join(f"{a:.3f} g at {v}" for v, a in p_head["accel_limit_g"].items())
+        hidden = (
+            f" (a speed law; the records, at {lo:.0f}–{hi:.0f} km/h, imply an effective "
+            f"lateral-acceleration limit of {limits})"
+        )
     paths = data["paths"]
     paths = ", ".join(map(str, paths)) if isinstance(paths, list) else paths
     driver = f", driver {data['driver']}" if data["driver"] else ""
@@ -116,22 +123,50 @@ def _held_out(report: dict) -> list[str]:
         f"| gated planner | {_fmt(gated['rmse'])} | {gated['n']} | "
         f"{_fmt(100 * gated['p_share'], 1)} % |",
         "",
+        "Where the driver has data the gated planner departs from the baseline optimum by design "
+        "(that is the personalization); what protects the baseline is what happens elsewhere.",
+        "",
     ]
+    out = report.get("outside_support") or {}
+    if out.get("n"):
+        lines += [
+            f"Outside the records' support ({out['n']} of the {out['of']} baseline test inputs, "
+            "where the records' input density is below a quarter of the baseline's): the B head "
+            f"planned {_fmt(100 * out['b_head_share'], 1)} % of them and the output equals the "
+            f"B head's within 0.5 m on {_fmt(100 * out['equal_to_b_head'], 1)} %; RMSE against "
+            f"the baseline optimum {_fmt(out['rmse_gated'])} m (B head alone "
+            f"{_fmt(out['rmse_b_head'])} m).",
+            "",
+        ]
     return lines
 
 
 def _gate(report: dict) -> list[str]:
     g, s = report["gate"], report["split"]
     degenerate = g["coefficients"]["constant"] is not None
-    lines = [
-        "## Gate",
-        "",
-        f"τ = {_fmt(g['tau'])} (grid search of J(τ), eq. 25); gate fitted on {s['val']} personal "
-        f"and {g['baseline_rows']} baseline validation rows (option `{g['baseline_rows_option']}`)"
-        + ("; **degenerate gate** (one head won on every row)" if degenerate else "")
-        + ".",
-        "",
-    ]
+    if g.get("method") == "density-ratio":
+        lines = [
+            "## Gate",
+            "",
+            f"Density-ratio gate: a logistic domain classifier (quadratic features of [V_s, "
+            f"S_x,min, S_x,max]) of the {s['train'] + s['val']} training and validation records "
+            f"against {g['baseline_rows']} baseline validation inputs, with equal domain weights. "
+            f"The P head plans where P_P > τ = {_fmt(g['tau'])}, i.e. where the records' input "
+            "density is at least a quarter of the baseline's; elsewhere the B head.",
+            "",
+        ]
+    else:
+        lines = [
+            "## Gate",
+            "",
+            f"Error-winner gate: τ = {_fmt(g['tau'])} (grid search of J(τ), eq. 25); labels from "
+            f"{s['val']} personal validation rows (option `{g['config']['label_rows']}`; "
+            f"{g['baseline_rows']} baseline validation rows, option "
+            f"`{g['baseline_rows_option']}`)"
+            + ("; **degenerate gate** (one head won on every row)" if degenerate else "")
+            + ".",
+            "",
+        ]
     fit = g.get("fit") or {}
     if fit:
         wins = fit.get("n_P_wins") or {}

@@ -37,11 +37,12 @@ from typing import Any
 
 import numpy as np
 
-from lc_env.constants import MPS_PER_KMH, G, mps_to_kmh
+from lc_env.constants import G, mps_to_kmh
 from lc_env.validation import require_int
 from planner.catalog import resolve_planner
 from planner.datasets import Dataset
 from planner.inference import GatedPlanner, SingleHeadPlanner
+from planner.inference.gate import SUPPORT_PROBABILITY
 from planner.io import atomic_directory, check_output_path, write_json
 from planner.metrics import head_metrics
 from planner.personalization.options import (
@@ -61,6 +62,7 @@ from planner.personalization.options import (
 from planner.personalization.recordings import RecordSet
 from planner.personalization.report import write_gate_figure, write_markdown
 from planner.training import GateConfig, TrainConfig, baseline_splits, personalize
+from planner.training.gate import fit_density_gate
 from planner.training.limits import MIN_GATE_RECORDS, MIN_TRAIN_RECORDS
 
 __all__ = [
@@ -199,6 +201,7 @@ class _Run:
             },
             "held_out": head_metrics(planner, sp.test),
             "baseline_test": head_metrics(planner, self.baseline_test),
+            "outside_support": _support_report(planner, sp, self.baseline_test),
             "stage2": (planner.metadata.get("stages") or {}).get("stage2"),
         }
 
@@ -299,27 +302,46 @@ def personalize_from_records(
     return PersonalizationResult(planner, records, report, out, files)
 
 
-_REPORT_SPEEDS_KMH = (20.0, 50.0, 80.0, 100.0, 120.0)
-
-
 def _p_head_report(planner: GatedPlanner, train: Dataset) -> dict[str, Any]:
     """The P head's kind and, for a physics head, its speed law and the lateral-acceleration
-    limit it implies at a few speeds (in g; lane width: the training records' median)."""
+    limit it implies (g) at the low end, middle and high end of the training records' speeds
+    (lane width: the records' median)."""
     out: dict[str, Any] = {
         "kind": planner.p_head,
         "p_hidden": planner.metadata["config"]["p_hidden"],
     }
     if planner.law is not None:
-        sy = float(train.lane_width)
-        speeds = np.array(_REPORT_SPEEDS_KMH) * MPS_PER_KMH
-        limits = planner.law.accel_limit(speeds, sy) / G
+        lo, hi = float(train.speed.min()), float(train.speed.max())
+        speeds = np.array([lo, 0.5 * (lo + hi), hi])
+        limits = planner.law.accel_limit(speeds, float(train.lane_width)) / G
         out["law"] = planner.law.to_dict()
-        out["accel_limit_g"] = {f"{v:g} km/h": float(a) for v, a in zip(_REPORT_SPEEDS_KMH, limits)}
-        out["data_speed_kmh"] = [
-            float(mps_to_kmh(train.speed.min())),
-            float(mps_to_kmh(train.speed.max())),
-        ]
+        out["data_speed_kmh"] = [float(mps_to_kmh(lo)), float(mps_to_kmh(hi))]
+        out["accel_limit_g"] = {
+            f"{mps_to_kmh(v):.0f} km/h": float(a) for v, a in zip(speeds, limits)
+        }
     return out
+
+
+def _support_report(planner: GatedPlanner, splits: _Splits, baseline_test: Dataset) -> dict:
+    """The baseline test inputs outside the records' support (their density below a quarter of
+    the baseline's, by the density-ratio classifier) and what the planner does there."""
+    personal = np.vstack([splits.train.X, splits.val.X])
+    support = fit_density_gate(personal, splits.gate_baseline.X, GateConfig())
+    outside = support.probability_of(baseline_test.X) < SUPPORT_PROBABILITY
+    X = baseline_test.X[outside]
+    if not len(X):
+        return {"n": 0}
+    d = planner.plan_details(X)
+    b_head = np.clip(planner.head_predictions(X)[0], X[:, 1], X[:, 2])
+    y = baseline_test.y[outside]
+    return {
+        "n": int(outside.sum()),
+        "of": len(baseline_test),
+        "b_head_share": float(np.mean(d.head == "B")),
+        "equal_to_b_head": float(np.mean(np.abs(d.sx - b_head) <= 0.5)),
+        "rmse_gated": float(np.sqrt(np.mean((d.sx - y) ** 2))),
+        "rmse_b_head": float(np.sqrt(np.mean((b_head - y) ** 2))),
+    }
 
 
 def _legacy_baseline(legacy: dict[str, Any], baseline: BaselineData | None) -> BaselineData | None:

@@ -13,9 +13,9 @@ longer lane change, one who took S_x,min any shorter one. The fit compares each 
 *clamped* law, which makes such records one-sided (Tobit-style): a record at S_x,max costs
 nothing while the law predicts ≥ S_x,max and the shortfall otherwise, one at S_x,min
 symmetrically, and a record just inside a bound (the plan was the bound, the noise moved it)
-is a small residual rather than a pull towards short lane changes. Fitting the unclamped law to
-every record instead — treating bound records as exact — was measured 28–32 m RMSE off on
-issue 8's driver, where the clamped fit is exact.
+is a small residual rather than a pull towards short lane changes. A first version that
+compared the unclamped law with every record not exactly on a bound left 28–32 m RMSE residuals
+on issue 8's driver (0.06 g, 2 m noise), whose records the clamped fit explains to the noise.
 
 **Estimator.** The clamped law is flat in θ wherever it sits beyond a bound, so the fit starts
 from the best constant θ on a grid of lane-change times (0.3 s to 60 s) and refines all

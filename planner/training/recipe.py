@@ -26,7 +26,15 @@ from planner.training.config import DataSpec, TrainConfig
 from planner.training.gate import GateConfig
 from planner.training.stages import train_p_head, train_single_head
 
-__all__ = ["MODEL_NAMES", "STAGE1", "VARIANTS", "Variant", "train_models", "check_stage1"]
+__all__ = [
+    "MODEL_NAMES",
+    "PAPER_MODELS",
+    "STAGE1",
+    "VARIANTS",
+    "Variant",
+    "train_models",
+    "check_stage1",
+]
 
 MODEL_NAMES = SHIPPED_PLANNERS
 """The shipped planners, in training order."""
@@ -63,6 +71,9 @@ VARIANTS: Mapping[str, Variant] = MappingProxyType(
     }
 )
 """Each gated planner's :class:`Variant`."""
+
+PAPER_MODELS = tuple(n for n in MODEL_NAMES if not n.endswith("-plus"))
+"""The five models of the paper: its two planners and Benchmarks 1–3."""
 
 
 def check_stage1(stage1: SingleHeadPlanner, data: DataSpec) -> SingleHeadPlanner:
