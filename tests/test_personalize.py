@@ -249,6 +249,21 @@ def test_small_data_keeps_five_validation_and_five_held_out_records(tmp_path):
     assert not (tmp_path / "p").exists()
 
 
+def test_the_papers_gate_and_head_remain_options(tmp_path, capsys):
+    csv = tmp_path / "d.csv"
+    synthetic_driver(80, seed=5).to_csv(csv)
+    argv = ["personalize", "--data", str(csv), "--out", str(tmp_path / "o")]
+    argv += ["--p-head", "linear", "--gate", "error-winner", "--max-epochs", "10"]
+    assert main(argv) == 0, capsys.readouterr().err
+    assert "error-winner gate, tau = " in capsys.readouterr().out
+    report = json.loads((tmp_path / "o" / "report.json").read_text())
+    assert report["gate"]["method"] == "error-winner" and report["p_head"]["kind"] == "linear"
+    assert report["gate"]["config"]["label_rows"] == "personal"
+    assert "Error-winner gate: τ = " in (tmp_path / "o" / "report.md").read_text()
+    # The support check is reported whatever the gate.
+    assert report["outside_support"]["n"] > 0
+
+
 def test_cli_unknown_base(driver_csv, tmp_path, capsys):
     code = main(
         ["personalize", "--data", str(driver_csv), "--out", str(tmp_path / "o"), "--base", "nope"]
