@@ -280,6 +280,22 @@ def test_gated_planner_refuses_an_inconsistent_head(tiny_plus):
         GatedPlanner(*args, "deep")
 
 
+def test_gated_planner_refuses_a_head_kind_its_layers_contradict(tiny_gated):
+    linear = tiny_gated()
+    args = (
+        linear.input_scaler,
+        linear.yj_b,
+        linear.yj_p,
+        dict(linear.weights),
+        linear.gate,
+        0.5,
+        {},
+    )
+    assert GatedPlanner(*args, "linear").p_head == "linear"
+    with pytest.raises(ValueError, match="a hidden P head cannot have 1 layers"):
+        GatedPlanner(*args, "hidden")
+
+
 @pytest.mark.parametrize(
     "kwargs, needle",
     [

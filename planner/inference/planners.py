@@ -347,6 +347,9 @@ class GatedPlanner(_PlannerBase):
         if not isinstance(self.yj_p, YeoJohnson):
             raise ValueError(f"a {kind} P head needs yj_p, the P domain's Yeo-Johnson transform")
         self._build({"b": 0, "p": 3 if kind == "residual" else 0})
+        n_layers = len(self._heads["p"])
+        if (kind == "linear" and n_layers != 1) or (kind == "hidden" and n_layers != 2):
+            raise ValueError(f"a {kind} P head cannot have {n_layers} layers")
 
     def head_predictions(self, X: Any) -> tuple[np.ndarray, np.ndarray]:
         """Both heads' outputs (m) before clamping: ``(sx_B, sx_P)``, each (N,)."""
