@@ -130,6 +130,8 @@ def test_density_gate_sends_out_of_support_inputs_to_the_b_head():
         GateConfig(method="density-ratio"),
     )
     assert fit.tau == SUPPORT_PROBABILITY  # the support threshold, not searched
+    with pytest.raises(ValueError, match=r"personal_X must have shape \(N, 3\)"):
+        fit_density_gate(fast[:, :2], everywhere, GateConfig())
 
 
 def test_quadratic_gate_round_trips_and_checks_shapes():
@@ -246,6 +248,24 @@ def test_physics_fit_is_censoring_aware():
     assert upper.all() and not lower.any()
     law, fit = fit_speed_law(X, y, degree=0)
     assert (law.sx(X[:, 0]) >= X[:, 2] - 1e-6).all() and fit.rmse < 1e-6
+
+
+@pytest.mark.parametrize(
+    "X, y, needle",
+    [
+        (
+            [[25.0, 20.0, 90.0], [-1.0, 20.0, 90.0]],
+            [50.0, 50.0],
+            r"X\[:, 0\] \(speed\) must be > 0, got -1.0 at row 1",
+        ),
+        ([[25.0, 20.0, 90.0], [25.0, 20.0, 90.0]], [50.0, 0.0], "y must be > 0, got 0.0 at row 1"),
+        ([[25.0, 20.0, 90.0]], [50.0, 60.0], r"need X \(N, 3\) and y \(N,\)"),
+        ([[25.0, 20.0, 90.0]], [float("nan")], "y must be finite"),
+    ],
+)
+def test_physics_fit_refuses_bad_records(X, y, needle):
+    with pytest.raises(ValueError, match=needle):
+        fit_speed_law(X, y, degree=0)
 
 
 def test_physics_head_in_a_gated_planner(tiny_stage1, splits, tmp_path):

@@ -190,6 +190,9 @@ def fit_density_gate(
     features with equal domain weights, so that P_P(x) = ρ_P(x) / (ρ_P(x) + ρ_B(x))."""
     Xp = as_float_array("personal_X", personal_X)
     Xb = as_float_array("baseline_X", baseline_X)
+    for name, X in (("personal_X", Xp), ("baseline_X", Xb)):
+        if X.ndim != 2 or X.shape[1] != 3 or len(X) == 0:
+            raise ValueError(f"{name} must have shape (N, 3) with N >= 1, got {X.shape}")
     u = np.vstack([gate_features(Xp, "quadratic"), gate_features(Xb, "quadratic")])
     z = np.concatenate([np.ones(len(Xp), np.int64), np.zeros(len(Xb), np.int64)])
     mean, scale = _standardised(u)

@@ -21,7 +21,7 @@ on issue 8's driver (0.06 g, 2 m noise), whose records the clamped fit explains 
 from the best constant θ on a grid of lane-change times (0.3 s to 60 s) and refines all
 coefficients with ``scipy.optimize.least_squares`` (residuals in metres): first least squares,
 then a Huber loss whose scale is 1.345 × the robust (MAD) standard deviation of the first fit's
-residuals on records strictly inside their ranges (the usual 95 %-efficiency choice), so a few
+residuals where its law lies strictly inside the range (the usual 95 %-efficiency choice), so a few
 mislabelled records do not bend the law.
 """
 
@@ -105,8 +105,10 @@ def fit_speed_law(X: Any, y: Any, degree: int = 1) -> tuple[SpeedLaw, PhysicsFit
         raise ValueError(f"need X (N, 3) and y (N,), got {X.shape} and {y.shape}")
     if len(y) < degree + 1:
         raise ValueError(f"a degree-{degree} speed law needs >= {degree + 1} records, got {len(y)}")
-    if (X[:, 0] <= 0).any() or (y <= 0).any():
-        raise ValueError("speeds and S_x must be > 0")
+    for name, values in (("X[:, 0] (speed)", X[:, 0]), ("y", y)):
+        bad = np.flatnonzero(values <= 0)
+        if bad.size:
+            raise ValueError(f"{name} must be > 0, got {float(values[bad[0]])!r} at row {int(bad[0])}")
     V, lo, hi = X[:, 0], X[:, 1], X[:, 2]
     logv = np.log(V)
     center = float(logv.mean())
