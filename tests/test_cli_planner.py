@@ -38,7 +38,14 @@ def test_train_writes_all_models_table_and_figures(trained, capsys):
 
 def test_train_reuses_a_stage1_bit_for_bit(trained, tmp_path, capsys):
     out, _ = trained
-    argv = ["train", "--models", "planner-pmobi", "--stage1", str(out / "benchmark-1")]
+    argv = [
+        "train",
+        "--models",
+        "planner-pmobi",
+        "benchmark-1",
+        "--stage1",
+        str(out / "benchmark-1"),
+    ]
     argv += ["--out", str(tmp_path / "m"), "--no-progress", "--n-baseline", "600"]
     argv += ["--n-comfort", "200", "--n-mobility", "200", "--max-epochs", "3"]
     assert main(argv) == 0
@@ -47,6 +54,11 @@ def test_train_reuses_a_stage1_bit_for_bit(trained, tmp_path, capsys):
     stage1, planner = load(out / "benchmark-1"), load(tmp_path / "m" / "planner-pmobi")
     for k, v in stage1.weights.items():
         assert planner.weights[k].tobytes() == v.tobytes(), k
+    # Provenance: the gated planner's command names the stage 1 it reused; the reused stage 1
+    # keeps the command it was trained with.
+    assert f"--stage1 {out / 'benchmark-1'}" in planner.metadata["reproduce"]
+    again = load(tmp_path / "m" / "benchmark-1")
+    assert again.metadata["reproduce"] == stage1.metadata["reproduce"]
     # The same seeds give the same P head as training stage 1 afresh did.
     before = load(out / "planner-pmobi")
     assert (

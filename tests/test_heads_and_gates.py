@@ -111,6 +111,30 @@ def test_gate_config_refuses_unknown_choices():
             GateConfig(**kw)
 
 
+@pytest.mark.parametrize(
+    "kw, needle",
+    [
+        (
+            {"label_rows": "personal+baseline"},
+            "label_rows='personal\\+baseline' applies to the error-winner",
+        ),
+        ({"weighting": "error"}, "weighting='error' applies to the error-winner gate only"),
+        ({"class_weight": "balanced"}, "class_weight='balanced' applies"),
+        ({"tau_min": 0.5}, "support threshold 0.2, outside tau_min=0.5"),
+    ],
+)
+def test_density_gate_config_refuses_settings_it_would_ignore(kw, needle):
+    with pytest.raises(ValueError, match=needle):
+        GateConfig(method="density-ratio", **kw)
+
+
+def test_gate_config_reads_a_0_1_record_as_it_was_fitted():
+    old = {k: v for k, v in GateConfig().to_dict().items() if k not in ("label_rows",)}
+    assert GateConfig.from_dict(old).label_rows == "personal+baseline"
+    new = GateConfig(weighting="error").to_dict()
+    assert GateConfig.from_dict(new) == GateConfig(weighting="error")
+
+
 # -- the density-ratio gate --------------------------------------------------------------
 
 
@@ -144,6 +168,13 @@ def test_quadratic_gate_round_trips_and_checks_shapes():
     # A format-1 gate (no features or method recorded) is the paper's.
     old = {"mean": [0, 0], "scale": [1, 1], "coef": [1, 1], "intercept": 0.0, "constant": None}
     assert LogisticGate.from_dict(old).features == "speed_width"
+    for bad, needle in (
+        (np.array([25.0, 50.0, 200.0]), r"X must have shape \(N, 3\)"),
+        ([[np.nan, 50.0, 200.0]], "X must be finite"),
+        ([[1e200, 50.0, 200.0]], "too large for quadratic gate features"),
+    ):
+        with pytest.raises(ValueError, match=needle):
+            gate.probability_of(bad)
 
 
 # -- the residual P head -----------------------------------------------------------------
@@ -236,6 +267,8 @@ def test_physics_head_recovers_a_known_limit_from_noiseless_records(exponent):
     law, fit = fit_speed_law(rec.X, rec.y, degree=1)
     speeds = np.array([85.0, 100.0, 115.0]) / 3.6
     np.testing.assert_allclose(law.accel_limit(speeds), rule.limit(speeds), rtol=1e-6)
+    with pytest.raises(ValueError, match="speed must be > 0, got -5.0"):
+        law.sx([-5.0])
     assert fit.rmse < 1e-6 and fit.upper > 0  # records on S_x,max were part of the fit
 
 
@@ -253,11 +286,8 @@ def test_physics_fit_is_censoring_aware():
 @pytest.mark.parametrize(
     "X, y, needle",
     [
-        (
-            [[25.0, 20.0, 90.0], [-1.0, 20.0, 90.0]],
-            [50.0, 50.0],
-            r"X\[:, 0\] \(speed\) must be > 0, got -1.0 at row 1",
-        ),
+        ([[25.0, 20.0, 90.0], [-1.0, 20.0, 90.0]], [50.0, 50.0], r"speed must be > 0, got -1.0"),
+        ([[25.0, 90.0, 20.0], [25.0, 20.0, 90.0]], [50.0, 50.0], "sx_min must be < sx_max"),
         ([[25.0, 20.0, 90.0], [25.0, 20.0, 90.0]], [50.0, 0.0], "y must be > 0, got 0.0 at row 1"),
         ([[25.0, 20.0, 90.0]], [50.0, 60.0], r"need X \(N, 3\) and y \(N,\)"),
         ([[25.0, 20.0, 90.0]], [float("nan")], "y must be finite"),

@@ -239,6 +239,13 @@ def test_config_validation():
 def test_small_data_keeps_five_validation_and_five_held_out_records(tmp_path):
     assert split_sizes(30) == (20, 5, 5) and split_sizes(300) == (240, 30, 30)
     assert min_records() == 18
+    for args, needle in (
+        ((5,), "n = 5 records cannot be split"),
+        ((100, (0.8, 0.1)), "split must be three fractions"),
+        ((100, (0.5, 0.6, -0.1)), "split must be three fractions"),
+    ):
+        with pytest.raises(ValueError, match=needle):
+            split_sizes(*args)
     res = personalize_from_records(synthetic_driver(30, seed=3), tmp_path / "o", seed=3)
     assert res.report["split"] | {"seed": 0} == {"train": 20, "val": 5, "held_out": 5, "seed": 0}
     fast = synthetic_scenarios(500, (85, 115), seed=4)

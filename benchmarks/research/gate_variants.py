@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for name in shipped_names("gated"):
         shipped = load_pretrained(name)
-        base_cfg = dict(shipped.metadata.get("gate_config") or {})
+        base_cfg = GateConfig.from_dict(shipped.metadata.get("gate_config") or {}).to_dict()
         for variant in args.variants:
             # The literal reading: the paper's unweighted labels (the -plus planners ship the
             # error-weighted ones).

@@ -184,7 +184,7 @@ def refit_gate(p, class_weight: str | None):
     """``p`` with its gate and τ refitted on its own validation data under another weighting."""
     from planner.training import GateConfig, refit_gate
 
-    cfg = dict(p.metadata.get("gate_config") or {})
+    cfg = GateConfig.from_dict(p.metadata.get("gate_config") or {}).to_dict()
     cfg["class_weight"] = class_weight
     return refit_gate(p, GateConfig(**cfg), name=f"{p.name} (gate {class_weight})")
 

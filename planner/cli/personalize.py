@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 from typing import Any
 
 
@@ -206,7 +207,23 @@ def _gate_config(args: argparse.Namespace) -> Any:
     kw: dict[str, Any] = {k: v for k, v in flags.items() if v is not None}
     if args.class_weight is not None:
         kw["class_weight"] = None if args.class_weight == "none" else args.class_weight
-    return GateConfig(**kw)
+    try:
+        return GateConfig(method=args.gate, **kw)
+    except ValueError as exc:
+        # Name the flags the user typed, not GateConfig's fields.
+        message = str(exc)
+        for field, flag in _GATE_FLAGS.items():
+            message = re.sub(rf"\b{field}=", f"{flag} ", message)
+        raise ValueError(message) from None
+
+
+_GATE_FLAGS = {
+    "tau_min": "--tau-min",
+    "tau_max": "--tau-max",
+    "tau_step": "--tau-step",
+    "label_rows": "--label-rows",
+    "class_weight": "--class-weight",
+}
 
 
 def _train_config(args: argparse.Namespace) -> Any:

@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     from planner.io import check_output_path
     from planner.plotting import plot_training
     from planner.training import DataSpec, GateConfig, TrainConfig, train_models
-    from planner.training.recipe import check_stage1
+    from planner.training.recipe import STAGE1, check_stage1
     from planner.training.summary import summary_rows, table
 
     kw = {"p_hidden": args.p_hidden, "num_threads": args.threads}
@@ -137,7 +137,9 @@ def run(args: argparse.Namespace) -> int:
     )
     wall = time.perf_counter() - start
     for name, planner in models.items():
-        planner.metadata["reproduce"] = _reproduce_command(args, name)
+        if not (name == STAGE1 and args.stage1 is not None):
+            # A reused stage 1 keeps the provenance it came with: it was not trained here.
+            planner.metadata["reproduce"] = _reproduce_command(args, name)
         planner.save(out / name)
     print(table(summary_rows(models)))
     print(f"trained {len(models)} model(s) in {wall:.1f} s wall time -> {out}/")
@@ -154,6 +156,8 @@ def run(args: argparse.Namespace) -> int:
 def _reproduce_command(args: argparse.Namespace, name: str) -> str:
     parts = ["lc-planner", "train", "--models", name, "--seed", str(args.seed)]
     parts += ["--data-seed", str(args.data_seed), "--split-seed", str(args.split_seed)]
+    if args.stage1 is not None:
+        parts += ["--stage1", str(args.stage1)]
     if args.p_hidden:
         parts += ["--p-hidden", str(args.p_hidden)]
     if args.residual_hidden is not None:

@@ -13,8 +13,10 @@ Two ways of fitting one (:mod:`planner.training.gate`, scikit-learn, training co
   P_P(u) is the probability that the P head is the more accurate one at u;
 - ``"density-ratio"``: a domain classifier, personal inputs against baseline inputs with equal
   domain weights, so P_P(x) = ρ_P(x) / (ρ_P(x) + ρ_B(x)) for the two domains' input densities.
-  P_P < 0.2 is then exactly "the personal data's density is below a quarter of the baseline's",
-  and any τ ≥ 0.2 sends such inputs to the B head.
+  P_P < 0.2 then estimates "the personal data's density is below a quarter of the
+  baseline's", and any τ ≥ 0.2 sends such inputs to the B head. The estimate is a smooth
+  (quadratic-logistic) one: near the edge of the data it spills over, e.g. about 10–15 km/h
+  below records at 80–120 km/h (docs/personalization.md, "Choosing the head and the gate").
 """
 
 from __future__ import annotations
@@ -41,9 +43,9 @@ GATE_METHODS = ("error-winner", "density-ratio")
 """How a gate was fitted (recorded; plan time only needs the features and coefficients)."""
 
 SUPPORT_PROBABILITY = 0.2
-"""A density-ratio gate's P_P below this means the personal data's input density is below a
-quarter of the baseline's (P_P = r / (1 + r) for the density ratio r = 1/4): "outside the
-personal data's support". A density-ratio gate's τ is never below it."""
+"""A density-ratio gate's P_P below this estimates that the personal data's input density is
+below a quarter of the baseline's (P_P = r / (1 + r) for the density ratio r = 1/4): "outside
+the personal data's support". A density-ratio gate's τ is this value."""
 
 _N_FEATURES = {"speed_width": 2, "quadratic": 9}
 
@@ -55,13 +57,20 @@ def gate_features(X: np.ndarray, kind: str = "speed_width") -> np.ndarray:
     ``"quadratic"``: [V, lo, hi, V², V·lo, V·hi, lo², lo·hi, hi²], shape (N, 9) (m/s, m and
     their products; a gate standardises them before its logistic regression).
     """
-    X = np.asarray(X, dtype=np.float64)
+    require_choice("kind", kind, GATE_FEATURES)
+    X = as_float_array("X", X)
+    if X.ndim != 2 or X.shape[1] != 3:
+        raise ValueError(f"X must have shape (N, 3) = [speed, sx_min, sx_max], got {X.shape}")
     if kind == "speed_width":
         return np.column_stack([X[:, 0], X[:, 2] - X[:, 1]])
-    if kind == "quadratic":
-        i, j = np.triu_indices(3)
-        return np.column_stack([X, X[:, i] * X[:, j]])
-    raise ValueError(f"kind must be one of {', '.join(GATE_FEATURES)}, got {kind!r}")
+    i, j = np.triu_indices(3)
+    with np.errstate(over="ignore"):
+        u = np.column_stack([X, X[:, i] * X[:, j]])
+    if not np.isfinite(u).all():
+        raise ValueError(
+            f"X is too large for quadratic gate features, got max |X| = {np.abs(X).max()!r}"
+        )
+    return u
 
 
 @dataclass(frozen=True, eq=False)

@@ -35,6 +35,13 @@ NETWORK_HEADS = ("linear", "hidden", "residual")
 """The P heads that are networks (stored as ``head_p.*`` tensors)."""
 
 
+def _scalar(name: str, value: Any) -> float:
+    arr = as_float_array(name, value)
+    if arr.ndim != 0:
+        raise ValueError(f"{name} must be a number, got shape {arr.shape}")
+    return float(arr)
+
+
 @dataclass(frozen=True, eq=False)
 class SpeedLaw:
     """S_x = V_s · exp(θ(ℓ)), ℓ = (ln V_s − center_) / scale_, θ(ℓ) = Σ_k coef_[k] ℓ^k.
@@ -54,8 +61,8 @@ class SpeedLaw:
         if coef.ndim != 1 or coef.size < 1:
             raise ValueError(f"coef_ must be a non-empty vector, got shape {coef.shape}")
         object.__setattr__(self, "coef_", coef)
-        object.__setattr__(self, "center_", float(as_float_array("center_", self.center_)))
-        scale = float(as_float_array("scale_", self.scale_))
+        object.__setattr__(self, "center_", _scalar("center_", self.center_))
+        scale = _scalar("scale_", self.scale_)
         if scale <= 0:
             raise ValueError(f"scale_ must be > 0, got {scale!r}")
         object.__setattr__(self, "scale_", scale)
@@ -66,12 +73,12 @@ class SpeedLaw:
 
     def theta(self, speed: Any) -> np.ndarray:
         """θ at ``speed`` (m/s, array): ln(S_x / V_s), i.e. the log of the lane-change time in s."""
-        ell = (np.log(np.asarray(speed, dtype=np.float64)) - self.center_) / self.scale_
+        ell = (np.log(require_positive("speed", speed)) - self.center_) / self.scale_
         return np.polynomial.polynomial.polyval(ell, self.coef_)
 
     def sx(self, speed: Any) -> np.ndarray:
         """The law's S_x (m) at ``speed`` (m/s), before any clamping."""
-        speed = np.asarray(speed, dtype=np.float64)
+        speed = require_positive("speed", speed)
         return speed * np.exp(self.theta(speed))
 
     def accel_limit(self, speed: Any, sy: float = 3.5) -> np.ndarray:

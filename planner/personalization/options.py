@@ -85,17 +85,7 @@ class PersonalizeConfig:
         require_int("p_hidden", self.p_hidden, minimum=1)
         require_int("physics_degree", self.physics_degree, minimum=0)
         require_choice("gate", self.gate, GATES)
-        split = tuple(float(f) for f in self.split)
-        if (
-            len(split) != 3
-            or not all(math.isfinite(f) and f > 0 for f in split)
-            or abs(sum(split) - 1.0) > 1e-9
-        ):
-            raise ValueError(
-                f"split must be three fractions > 0 summing to 1 (train, validation, held-out), "
-                f"got {self.split!r}"
-            )
-        object.__setattr__(self, "split", split)
+        object.__setattr__(self, "split", _checked_split(self.split))
         baseline_row_count(self.baseline_rows, 10, 10)  # validates
 
     def train_config(self, base: TrainConfig | None = None) -> TrainConfig:
@@ -131,14 +121,38 @@ def baseline_row_count(option: int | str, n_val: int, n_available: int) -> int:
     return min(n_available, int(option))
 
 
+def _checked_split(split: Any) -> tuple[float, float, float]:
+    """``split`` as three fractions > 0 summing to 1, else a ValueError naming it."""
+    try:
+        fractions = tuple(float(f) for f in split)
+    except (TypeError, ValueError):
+        fractions = ()
+    if (
+        len(fractions) != 3
+        or not all(math.isfinite(f) and f > 0 for f in fractions)
+        or abs(sum(fractions) - 1.0) > 1e-9
+    ):
+        raise ValueError(
+            f"split must be three fractions > 0 summing to 1 (train, validation, held-out), "
+            f"got {split!r}"
+        )
+    return fractions  # type: ignore[return-value]
+
+
 def split_sizes(n: int, split: Sequence[float] = (0.8, 0.1, 0.1)) -> tuple[int, int, int]:
     """Train / validation / held-out sizes of ``n`` records: ``round(f n)`` for validation
     and held-out, but at least :data:`~planner.training.limits.MIN_GATE_RECORDS` and
     :data:`MIN_HELD_OUT`, and the rest for training. With the paper's 80/10/10 the floors
-    matter below 50 records: 30 records give 20 / 5 / 5."""
+    matter below 50 records: 30 records give 20 / 5 / 5. Needs ``n`` ≥ the two floors."""
     n = require_int("n", n, minimum=0)
+    split = _checked_split(split)
     n_val = max(int(round(split[1] * n)), MIN_GATE_RECORDS)
     n_test = max(int(round(split[2] * n)), MIN_HELD_OUT)
+    if n_val + n_test > n:
+        raise ValueError(
+            f"n = {n} records cannot be split {split!r}: validation and held-out need "
+            f"{n_val} + {n_test}"
+        )
     return n - n_val - n_test, n_val, n_test
 
 
@@ -247,7 +261,8 @@ def min_records(split: Sequence[float] = (0.8, 0.1, 0.1)) -> int:
     (:data:`planner.training.MIN_TRAIN_RECORDS`) once :func:`split_sizes` has kept the
     validation (:data:`planner.training.gate.MIN_GATE_RECORDS`) and held-out
     (:data:`MIN_HELD_OUT`) records; 18 for the paper's 80/10/10."""
-    for n in range(1, 1_000_000):
+    split = _checked_split(split)
+    for n in range(MIN_GATE_RECORDS + MIN_HELD_OUT, 1_000_000):
         if split_sizes(n, split)[0] >= MIN_TRAIN_RECORDS:
             return n
     raise ValueError(f"split {tuple(split)!r} can never give enough records")  # pragma: no cover

@@ -156,13 +156,20 @@ def _gate(report: dict) -> list[str]:
             "",
         ]
     else:
+        both = g["config"]["label_rows"] == "personal+baseline"
+        labels = (
+            f"labels from the {s['val']} personal and {g['baseline_rows']} baseline validation "
+            f"rows (option `personal+baseline`; baseline rows option "
+            f"`{g['baseline_rows_option']}`)"
+            if both
+            else f"labels from the {s['val']} personal validation rows (option `personal`; "
+            f"the τ search also scores {g['baseline_rows']} baseline validation rows, option "
+            f"`{g['baseline_rows_option']}`)"
+        )
         lines = [
             "## Gate",
             "",
-            f"Error-winner gate: τ = {_fmt(g['tau'])} (grid search of J(τ), eq. 25); labels from "
-            f"{s['val']} personal validation rows (option `{g['config']['label_rows']}`; "
-            f"{g['baseline_rows']} baseline validation rows, option "
-            f"`{g['baseline_rows_option']}`)"
+            f"Error-winner gate: τ = {_fmt(g['tau'])} (grid search of J(τ), eq. 25); {labels}"
             + ("; **degenerate gate** (one head won on every row)" if degenerate else "")
             + ".",
             "",

@@ -18,8 +18,9 @@ Pipeline of :func:`personalize_from_records`:
 4. run :func:`planner.training.stages.personalize` on the base with the P head and gate of
    :class:`PersonalizeConfig`. By default the P head is the ``physics`` speed law, fitted
    censoring-aware, and the gate is the ``density-ratio`` domain classifier: it uses the P head
-   where the driver's inputs are at least a quarter as dense as the baseline's, and the base's
-   B head everywhere else, whatever the P head would say there (the defaults were chosen by
+   where it estimates the driver's inputs to be at least a quarter as dense as the baseline's
+   (a smooth estimate that spills a little past the data's edge), and the base's B head
+   everywhere else, whatever the P head would say there (the defaults were chosen by
    measurement: docs/personalization.md, "Choosing the head and the gate");
 5. write, atomically into ``out_dir`` (a failed run leaves an earlier ``out_dir`` as it was):
    the planner (``planner.load(out_dir)``), ``report.md``, ``report.json``, ``gate_region.png``

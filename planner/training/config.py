@@ -80,7 +80,10 @@ class TrainConfig:
         if head == "hidden":
             width = 16 if width is None else width
             if width < 1:
-                raise ValueError(f"p_hidden must be >= 1 with p_head='hidden', got {width!r}")
+                raise ValueError(
+                    f"p_hidden must be >= 1 with p_head='hidden', got {width!r} (since 0.2 "
+                    "p_head names the head: p_head='linear' for the paper's linear head)"
+                )
         elif width:
             raise ValueError(
                 f"p_hidden applies to p_head='hidden' only, got p_head={head!r}, p_hidden={width!r}"

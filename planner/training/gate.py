@@ -21,7 +21,8 @@ numpy at plan time (:class:`planner.inference.gate.LogisticGate`):
 - ``"density-ratio"`` (ours, for a driver's records). A domain classifier on the quadratic
   features of x = [V_s, S_x,min, S_x,max]: the personal inputs (training and validation rows)
   against the baseline validation inputs, with equal domain weights. Then P_P(x) =
-  ρ_P / (ρ_P + ρ_B), so P_P < 0.2 means the personal data's density is below a quarter of the
+  ρ_P / (ρ_P + ρ_B) (estimated: the quadratic logistic is smooth and spills a little past the
+  data's edge), so P_P < 0.2 means the personal data's density is below a quarter of the
   baseline's. Its τ is that support threshold, 0.2, not searched: the P head plans wherever the
   driver has data and the B head everywhere else, whatever the P head would say there. (J's
   baseline term would measure how far the planner departs from the baseline profile *where the
@@ -45,6 +46,7 @@ at least :data:`MIN_GATE_RECORDS` validation rows of each domain.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -136,10 +138,39 @@ class GateConfig:
         require_choice("method", self.method, GATE_METHODS)
         require_choice("label_rows", self.label_rows, LABEL_ROWS)
         require_choice("weighting", self.weighting, WEIGHTINGS)
+        if self.method == "density-ratio":
+            # Settings of the error-winner labels have no meaning for a domain classifier;
+            # refusing them beats ignoring them silently.
+            unused = {
+                "label_rows": (self.label_rows, "personal"),
+                "weighting": (self.weighting, "none"),
+                "class_weight": (self.class_weight, None),
+            }
+            for name, (value, default) in unused.items():
+                if value != default:
+                    raise ValueError(
+                        f"{name}={value!r} applies to the error-winner gate only; the "
+                        "density-ratio gate weighs its two domains equally"
+                    )
+            if not self.tau_min <= SUPPORT_PROBABILITY <= self.tau_max:
+                raise ValueError(
+                    f"the density-ratio gate's tau is the support threshold "
+                    f"{SUPPORT_PROBABILITY}, outside tau_min={self.tau_min!r}, "
+                    f"tau_max={self.tau_max!r}"
+                )
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as a JSON-ready dict (recorded in every planner's metadata)."""
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> GateConfig:
+        """Inverse of :meth:`to_dict`. A dict recorded before 0.2 has no ``label_rows``: its
+        gate was fitted on both validation sets, so it reads as ``"personal+baseline"`` (not
+        today's default), and refitting it reproduces the recorded gate."""
+        d = dict(d)
+        d.setdefault("label_rows", "personal+baseline")
+        return cls(**d)
 
 
 def tau_grid(config: GateConfig) -> np.ndarray:

@@ -36,6 +36,7 @@ from scipy.optimize import least_squares
 
 from lc_env.validation import as_float_array, require_int
 from planner.inference.heads import SpeedLaw
+from planner.inference.planners import validate_inputs
 
 __all__ = ["BOUND_TOL", "PhysicsFit", "censoring", "fit_speed_law"]
 
@@ -103,12 +104,12 @@ def fit_speed_law(X: Any, y: Any, degree: int = 1) -> tuple[SpeedLaw, PhysicsFit
     degree = require_int("degree", degree, minimum=0)
     if X.ndim != 2 or X.shape[1] != 3 or y.shape != (X.shape[0],):
         raise ValueError(f"need X (N, 3) and y (N,), got {X.shape} and {y.shape}")
+    X = validate_inputs(X)  # speed > 0, 0 < sx_min < sx_max, each named
     if len(y) < degree + 1:
         raise ValueError(f"a degree-{degree} speed law needs >= {degree + 1} records, got {len(y)}")
-    for name, values in (("X[:, 0] (speed)", X[:, 0]), ("y", y)):
-        bad = np.flatnonzero(values <= 0)
-        if bad.size:
-            raise ValueError(f"{name} must be > 0, got {float(values[bad[0]])!r} at row {int(bad[0])}")
+    bad = np.flatnonzero(y <= 0)
+    if bad.size:
+        raise ValueError(f"y must be > 0, got {float(y[bad[0]])!r} at row {int(bad[0])}")
     V, lo, hi = X[:, 0], X[:, 1], X[:, 2]
     logv = np.log(V)
     center = float(logv.mean())

@@ -437,9 +437,10 @@ def personalize(
 
 
 def refit_gate(
-    planner: GatedPlanner, gate_config: GateConfig, *, name: str | None = None
+    planner: GatedPlanner, gate_config: GateConfig | None = None, *, name: str | None = None
 ) -> GatedPlanner:
-    """``planner`` with its gate and τ fitted again under ``gate_config``, its heads unchanged,
+    """``planner`` with its gate and τ fitted again under ``gate_config`` (None: the
+    :class:`GateConfig` defaults), its heads unchanged,
     on the validation splits its artifact records (its personal data source and the baseline
     source of its stage 1; a density-ratio gate also uses the personal training split).
 
@@ -455,6 +456,7 @@ def refit_gate(
             f"planner {planner.name!r} does not record a regenerable data source; refit its gate "
             "with planner.training.personalize"
         )
+    gate_config = GateConfig() if gate_config is None else gate_config
     train, val, _ = splits_from_source(source)
     data = _Stage2Data(train, val, baseline_splits(planner)[0])
     head = _TrainedHead(planner.p_head, {}, planner.law, planner.yj_p, None)
