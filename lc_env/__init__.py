@@ -42,7 +42,11 @@ def register_envs() -> None:
     # No max_episode_steps: every episode terminates after its one step by itself, and a
     # TimeLimit wrapper would also flag that step as truncated.
     if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="lc_env.env:LaneChangeEnv")
+        gym.register(
+            id=ENV_ID,
+            entry_point="lc_env.env:LaneChangeEnv",
+            vector_entry_point="lc_env.vector:make_vector_env",
+        )
 
 
 register_envs()

@@ -16,8 +16,6 @@ from lc_env.actions import ACTION_HIGH, ACTION_LOW, action_to_sx_one, clip_actio
 from lc_env.constants import (
     DEFAULT_LANE_WIDTH,
     SAFETY_CHECKS,
-    SPEED_RANGE,
-    SX_BOUNDS,
     TRAFFIC_SOURCES,
 )
 from lc_env.gap_acceptance import (
@@ -26,13 +24,16 @@ from lc_env.gap_acceptance import (
     clearance_along,
     predicted_collision,
 )
+from lc_env.observation import OBSERVATIONS, observation_space, to_observation
 from lc_env.optimum import optimal_sx_one
 from lc_env.profiles import profile_limit
 from lc_env.scenarios.base import Scenario
 from lc_env.scenarios.synthetic import sample_synthetic
 from lc_env.scoring import COMFORT_LABELS, RewardConfig, score_one
 from lc_env.validation import (
+    as_config,
     as_float_array,
+    config_to_dict,
     require_choice,
     require_ordered_range,
     require_positive,
@@ -42,6 +43,27 @@ __all__ = ["LaneChangeEnv", "SAFETY_CHECKS", "RESET_OPTIONS"]
 
 RESET_OPTIONS = ("scenario",)
 """Valid keys of ``reset(options=...)``."""
+
+_SI_SPACE = observation_space("si")
+
+_CONFIG_KWARGS = ("reward_config", "gap_acceptance", "highway_config")
+"""Keywords that take a config dataclass or a mapping of its fields."""
+
+
+def jsonable_spec(spec: Any) -> Any:
+    """``spec`` with every config dataclass among its kwargs replaced by the dict of its
+    fields, so that ``spec.to_json()`` works and ``gym.make(EnvSpec.from_json(...))`` rebuilds
+    the same environment (the keywords take either form)."""
+    if spec is None or not isinstance(getattr(spec, "kwargs", None), Mapping):
+        return spec
+    kwargs = dict(spec.kwargs)
+    changed = False
+    for key in _CONFIG_KWARGS:
+        value = kwargs.get(key)
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            kwargs[key] = config_to_dict(value)
+            changed = True
+    return dataclasses.replace(spec, kwargs=kwargs) if changed else spec
 
 
 def _reset_options(options: object) -> Mapping[str, Any]:
@@ -88,6 +110,10 @@ class LaneChangeEnv(gym.Env):
     | 2 | S_x,max | m | 5 | 250 |
 
     The observation is the float32 rounding of the scenario; scoring uses the float64 values.
+    With ``observation="scaled"`` it is ``Box(-1, 1, (3,), float32)`` instead: the same three
+    values mapped linearly from the bounds above onto [-1, 1] (:mod:`lc_env.observation`), which
+    networks with SB3's default settings learn from. The planners' and agents' ``predict``
+    accept either.
 
     ## Rewards
 
@@ -126,7 +152,15 @@ class LaneChangeEnv(gym.Env):
     ``meets_limit``, ``comfort`` (verbal class) and ``comfort_level`` (0–4), ``mobility``
     (S_x,min / S_x), ``collision``, ``min_gap`` (m, smallest bumper-to-bumper gap to a laterally
     overlapping vehicle; inf if none), ``min_ttc`` (s; inf if never closing), ``safety_check``
-    (``"predict"``, ``"simulate"`` or ``"none"`` without traffic), ``regret``.
+    (``"predict"``, ``"simulate"`` or ``"none"`` without traffic), ``regret``. Both also carry
+    highway-env's names: ``speed`` (V_s, m/s) and ``crashed`` (= ``collision``).
+
+    ## Vector environments
+
+    ``gym.make_vec("lc_env:LaneChange-v0", num_envs=N, vectorization_mode="vector_entry_point",
+    traffic="synthetic")`` gives :class:`lc_env.vector.LaneChangeVectorEnv`: all N episodes in
+    one numpy call, one real episode per sub-environment and step (same-step autoreset), the
+    same scenarios as N of these environments seeded ``seed + i``.
 
     ## Arguments
 
@@ -144,12 +178,35 @@ class LaneChangeEnv(gym.Env):
       or ``"simulate"`` (closed loop: highway-env's IDM/MOBIL vehicles react while the ego follows
       the planned trajectory; collisions come from highway-env's collision test).
     - ``render_mode``: ``None`` | ``"rgb_array"`` | ``"human"``.
+    - ``observation``: ``"si"`` (default) | ``"scaled"`` (above).
     - ``reward_config``: :class:`lc_env.scoring.RewardConfig`.
     - ``gap_acceptance``: :class:`lc_env.gap_acceptance.GapAcceptanceConfig` (highway).
     - ``highway_config``: :class:`lc_env.scenarios.highway.HighwayConfig` (highway).
+
+    Each config keyword takes the dataclass or a plain mapping of its fields (unknown keys are
+    refused, listing the valid ones), as JSON specs and RL Zoo's ``env_kwargs`` give them:
+    ``gym.make("lc_env:LaneChange-v0", reward_config={"collision_penalty": 10.0})``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 2}
+    _spec = None
+
+    @property
+    def spec(self) -> Any:
+        """The ``EnvSpec`` ``gym.make`` made this from, with config dataclasses among its kwargs
+        stored as dicts of their fields, so that it survives a JSON round trip."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: Any) -> None:
+        self._spec = jsonable_spec(value)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # A renderer holds pygame surfaces or a matplotlib figure: not picklable, and cheap to
+        # make again on the next render().
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
 
     def __init__(
         self,
@@ -158,9 +215,10 @@ class LaneChangeEnv(gym.Env):
         lane_width: float = DEFAULT_LANE_WIDTH,
         safety_check: str = "predict",
         render_mode: str | None = None,
-        reward_config: RewardConfig | None = None,
-        gap_acceptance: GapAcceptanceConfig | None = None,
+        reward_config: RewardConfig | Mapping[str, Any] | None = None,
+        gap_acceptance: GapAcceptanceConfig | Mapping[str, Any] | None = None,
         highway_config: Any = None,
+        observation: str = "si",
     ) -> None:
         super().__init__()
         self.traffic = require_choice("traffic", traffic, TRAFFIC_SOURCES)
@@ -171,35 +229,23 @@ class LaneChangeEnv(gym.Env):
         self.profile = profile
         self.a_lim = profile_limit(profile)
         self.lane_width = float(require_positive("lane_width", lane_width))
-        if reward_config is not None and not isinstance(reward_config, RewardConfig):
-            raise ValueError(f"reward_config must be a RewardConfig, got {reward_config!r}")
-        self.reward_config = reward_config or RewardConfig()
-        if gap_acceptance is not None and not isinstance(gap_acceptance, GapAcceptanceConfig):
-            raise ValueError(
-                f"gap_acceptance must be a GapAcceptanceConfig, got {gap_acceptance!r}"
-            )
-        self.gap_acceptance = gap_acceptance or GapAcceptanceConfig()
+        self.reward_config = as_config("reward_config", reward_config, RewardConfig)
+        self.gap_acceptance = as_config("gap_acceptance", gap_acceptance, GapAcceptanceConfig)
+        self.observation = require_choice("observation", observation, OBSERVATIONS)
 
         self._sampler = None
         if self.traffic == "highway":
             from lc_env.scenarios.highway import HighwayConfig, HighwayScenarioSampler
 
-            if highway_config is not None and not isinstance(highway_config, HighwayConfig):
-                raise ValueError(f"highway_config must be a HighwayConfig, got {highway_config!r}")
             self._sampler = HighwayScenarioSampler(
                 lane_width=self.lane_width,
-                config=highway_config or HighwayConfig(),
+                config=as_config("highway_config", highway_config, HighwayConfig),
                 gap_acceptance=self.gap_acceptance,
             )
         elif highway_config is not None:
             raise ValueError("highway_config applies only to traffic='highway'")
 
-        v_lo, v_hi = SPEED_RANGE
-        self.observation_space = spaces.Box(
-            low=np.array([v_lo, SX_BOUNDS[0], SX_BOUNDS[0]], dtype=np.float32),
-            high=np.array([v_hi, SX_BOUNDS[1], SX_BOUNDS[1]], dtype=np.float32),
-            dtype=np.float32,
-        )
+        self.observation_space = observation_space(self.observation)
         self.action_space = spaces.Box(ACTION_LOW, ACTION_HIGH, shape=(1,), dtype=np.float32)
 
         self._scenario: Scenario | None = None
@@ -226,7 +272,11 @@ class LaneChangeEnv(gym.Env):
         else:
             self._scenario = self._sampler.sample(self.np_random)
         sc = self._scenario
-        self._obs = sc.observation
+        self._obs = (
+            sc.observation
+            if self.observation == "si"
+            else to_observation(np.array([sc.speed, sc.sx_min, sc.sx_max]), self.observation)
+        )
         self._done = False
         self._last = None
         sx_star, reachable = optimal_sx_one(
@@ -238,6 +288,8 @@ class LaneChangeEnv(gym.Env):
             "sx_star": sx_star,
             "limit_reachable": reachable,
             "a_lim": self.a_lim,
+            "speed": sc.speed,
+            "crashed": False,
         }
         if self.render_mode == "human":
             self.render()
@@ -253,10 +305,11 @@ class LaneChangeEnv(gym.Env):
         require_positive("speed", speed)
         require_ordered_range("sx_min", lo, "sx_max", hi)
         require_positive("sx_min", lo)
-        if not self.observation_space.contains(arr.astype(np.float32)):
+        bounds = _SI_SPACE
+        if not bounds.contains(arr.astype(np.float32)):
             raise ValueError(
                 f"options['scenario'] {arr.tolist()} is outside the observation bounds "
-                f"{self.observation_space.low.tolist()} .. {self.observation_space.high.tolist()}"
+                f"{bounds.low.tolist()} .. {bounds.high.tolist()}"
             )
         return Scenario(
             speed, lo, hi, self.lane_width, "given", vehicles=SurroundingVehicles.empty()
@@ -334,6 +387,9 @@ class LaneChangeEnv(gym.Env):
             **s,
             "comfort": COMFORT_LABELS[s["comfort_level"]],
             **safety,
+            # highway-env's names, for code written against its environments.
+            "speed": sc.speed,
+            "crashed": safety["collision"],
         }
         return float(s["reward"]), info, safety
 

@@ -84,6 +84,7 @@ class GapAcceptanceConfig:
         lo, hi = float(bounds[0]), float(bounds[1])
         if not 0 < lo < hi:
             raise ValueError(f"sx_bounds must satisfy 0 < lo < hi, got {self.sx_bounds!r}")
+        object.__setattr__(self, "sx_bounds", (lo, hi))  # a list from JSON/YAML → a tuple
 
     def candidates(self) -> np.ndarray:
         """The candidate S_x grid, m."""

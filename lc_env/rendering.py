@@ -105,11 +105,11 @@ class HighwayRenderer:
         self.mode = mode
         self.size_px = size_px
         self.scaling = scaling
-        self._pygame = pygame
         self._screen = None
+        del pygame  # imported to fail early if missing; not kept (a module cannot be pickled)
 
     def render(self, scenario, last: dict | None) -> np.ndarray | None:
-        pygame = self._pygame
+        import pygame
         from highway_env.road.graphics import RoadGraphics, WorldSurface
 
         scene = scenario.scene
@@ -146,5 +146,7 @@ class HighwayRenderer:
 
     def close(self) -> None:
         if self._screen is not None:
-            self._pygame.display.quit()
+            import pygame
+
+            pygame.display.quit()
             self._screen = None

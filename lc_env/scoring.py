@@ -75,6 +75,7 @@ __all__ = [
     "reward",
     "score",
     "score_one",
+    "score_trusted",
 ]
 
 COMFORT_LABELS = ("excellent", "good", "so-so", "bad", "terrible")
@@ -289,6 +290,46 @@ def score_one(
         "collision": bool(collision),
         "sx_star": sx_star,
         "limit_reachable": reachable,
+        "reward": r,
+        "regret": r_star - r,
+    }
+
+
+def score_trusted(
+    sx: np.ndarray,
+    speed: np.ndarray,
+    sx_min: np.ndarray,
+    sx_max: np.ndarray,
+    a_lim: float,
+    lane_width: float,
+    config: RewardConfig,
+    sx_star: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """:func:`score_one` for (N,) float64 arrays of collision-free lane changes, unvalidated:
+    the native vector environment's fast path (it validated its inputs and knows S_x* from the
+    reset). The same operations in the same order as :func:`score_one`, so every figure is the
+    same bits except the reward and regret, where numpy's ``log`` may differ from ``math.log`` in
+    the last bit (a test checks agreement to 1e-12)."""
+    T = sx / speed
+    peak = 6.0 * lane_width * speed * speed / (sx * sx)
+    jerk = 12.0 * lane_width * speed**3 / sx**3
+    t_ref = math.sqrt(6.0 * lane_width / a_lim)
+    lam = config.excess_weight
+    r = -T / t_ref - lam * np.maximum(0.0, np.log(peak / a_lim))
+    T_star = sx_star / speed
+    peak_star = 6.0 * lane_width * speed * speed / (sx_star * sx_star)
+    r_star = -T_star / t_ref - lam * np.maximum(0.0, np.log(peak_star / a_lim))
+    return {
+        "sx": sx,
+        "duration": T,
+        "peak_lateral_accel": peak,
+        "lateral_jerk": jerk,
+        "endpoint_accel_step": peak,
+        "meets_limit": peak <= a_lim * _LIMIT_FACTOR,
+        "comfort_level": np.searchsorted(COMFORT_BOUNDS, peak, side="left"),
+        "mobility": sx_min / sx,
+        "collision": np.zeros(sx.shape, dtype=bool),
+        "sx_star": sx_star,
         "reward": r,
         "regret": r_star - r,
     }

@@ -6,10 +6,14 @@ mistake never surfaces as a NaN, a bare ``assert`` or a traceback from deep insi
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
+from typing import Any, TypeVar
 
 import numpy as np
+
+_C = TypeVar("_C")
 
 __all__ = [
     "as_float_array",
@@ -20,6 +24,9 @@ __all__ = [
     "require_float",
     "require_choice",
     "require_bool",
+    "as_config",
+    "config_fields",
+    "config_to_dict",
 ]
 
 
@@ -150,3 +157,41 @@ def require_bool(name: str, value: object) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"{name} must be True or False, got {value!r}")
     return bool(value)
+
+
+def config_fields(cls: type) -> tuple[str, ...]:
+    """The constructor fields of the config dataclass ``cls``, in declaration order."""
+    return tuple(f.name for f in dataclasses.fields(cls) if f.init)
+
+
+def as_config(name: str, value: object, cls: type[_C]) -> _C:
+    """``value`` as a ``cls`` config: an instance as is, None as ``cls()``, or a mapping of its
+    fields (as JSON specs, YAML files and RL Zoo's ``env_kwargs`` give them), each validated by
+    ``cls`` itself. Unknown keys are refused with the list of valid ones, since a misspelt key
+    would otherwise be a default silently kept."""
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, Mapping):
+        valid = config_fields(cls)
+        unknown = [k for k in value if k not in valid]
+        if unknown:
+            raise ValueError(
+                f"{name}: unknown key(s) {', '.join(map(repr, unknown))} for {cls.__name__}; "
+                f"valid: {', '.join(valid)}"
+            )
+        try:
+            return cls(**value)
+        except ValueError as exc:
+            raise ValueError(f"{name}: {exc}") from None
+    raise ValueError(f"{name} must be a {cls.__name__} or a mapping of its fields, got {value!r}")
+
+
+def config_to_dict(config: Any) -> dict[str, Any]:
+    """A config dataclass as a JSON-ready dict of its constructor fields (tuples → lists)."""
+    out = {}
+    for key in config_fields(type(config)):
+        value = getattr(config, key)
+        out[key] = list(value) if isinstance(value, tuple) else value
+    return out

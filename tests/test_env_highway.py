@@ -261,7 +261,9 @@ def test_highway_config_validation(kw):
 
 
 def test_config_objects_are_type_checked():
-    with pytest.raises(ValueError, match="highway_config"):
-        _make(highway_config={"lanes_count": 3})
+    # A mapping of the fields is a config too (JSON specs, RL Zoo env_kwargs); anything else not.
+    assert _make(highway_config={"lanes_count": 3}).unwrapped._sampler.config.lanes_count == 3
+    with pytest.raises(ValueError, match="highway_config must be a HighwayConfig or a mapping"):
+        _make(highway_config=[("lanes_count", 3)])
     with pytest.raises(ValueError, match="highway_config applies only"):
         _make(traffic="synthetic", highway_config=HighwayConfig())

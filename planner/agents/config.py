@@ -21,7 +21,7 @@ __all__ = ["ALGORITHMS", "VEC_ENVS", "OBS_NORMS", "DEFAULT_TIMESTEPS", "Args"]
 ALGORITHMS = ("sac", "td3", "ppo")
 """Algorithms the training command supports (Stable-Baselines3 class names, lower case)."""
 
-VEC_ENVS = ("dummy", "subproc", "gym-async")
+VEC_ENVS = ("dummy", "subproc", "gym-async", "native")
 """Vectorisation back ends (:func:`planner.agents.envs.make_training_env`)."""
 
 OBS_NORMS = ("bounds", "vecnormalize", "none")
@@ -40,7 +40,8 @@ class Args:
         timesteps: environment steps (= episodes = lane changes) to train for.
         seed: seeds the networks, the exploration and the training environments.
         n_envs: parallel training environments.
-        vec_env: ``dummy`` | ``subproc`` (SB3) | ``gym-async`` (``gym.make_vec``).
+        vec_env: ``dummy`` | ``subproc`` (SB3) | ``gym-async`` (``gym.make_vec``) | ``native``
+            (the numpy vector env, synthetic traffic only).
         obs_norm: ``bounds`` (fixed map of the observation bounds onto [-1, 1], in the policy),
             ``vecnormalize`` (SB3's running mean/std, folded into the policy afterwards) or
             ``none`` (raw SI observations).
@@ -98,6 +99,11 @@ class Args:
         require_choice("algo", self.algo, ALGORITHMS)
         require_choice("vec_env", self.vec_env, VEC_ENVS)
         require_choice("obs_norm", self.obs_norm, OBS_NORMS)
+        if self.vec_env == "native" and self.traffic != "synthetic":
+            raise ValueError(
+                f"vec_env='native' runs traffic='synthetic' only, got traffic={self.traffic!r}; "
+                "use dummy, subproc or gym-async"
+            )
         for name in ("timesteps", "n_envs", "batch_size", "buffer_size", "train_freq"):
             require_int(name, getattr(self, name), minimum=1)
         for name in ("n_steps", "n_epochs", "eval_freq", "eval_episodes", "threads"):

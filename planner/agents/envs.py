@@ -1,11 +1,15 @@
 """Vectorised, Monitor-wrapped ``LaneChange-v0`` environments for Stable-Baselines3.
 
-Three back ends (``make_training_env(..., vec_env=...)``):
+Four back ends (``make_training_env(..., vec_env=...)``):
 
 - ``"dummy"``: SB3's ``DummyVecEnv`` (one process; fastest for this cheap environment);
 - ``"subproc"``: SB3's ``SubprocVecEnv`` (one process per environment);
 - ``"gym-async"``: Gymnasium's own ``gym.make_vec(..., vectorization_mode="async")``, adapted to
-  SB3's ``VecEnv`` API by :class:`GymnasiumVecEnv`.
+  SB3's ``VecEnv`` API by :class:`GymnasiumVecEnv`;
+- ``"native"``: the numpy vector env (:class:`lc_env.vector.LaneChangeVectorEnv`, synthetic
+  traffic): all environments in one numpy call in this process, so 256 or more parallel
+  scenarios cost little more than one; adapted by :class:`GymnasiumVecEnv` and wrapped in SB3's
+  ``VecMonitor`` for the ``Monitor``-style episode statistics (:func:`make_native_vec_env`).
 
 Sub-processes find the environment through the id ``"lc_env:LaneChange-v0"``, which makes
 Gymnasium import ``lc_env`` (and so register the environment) in every worker.
@@ -20,13 +24,33 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecMonitor
 
 from planner.agents.config import VEC_ENVS
 
-__all__ = ["ENV_SPEC", "VEC_ENVS", "GymnasiumVecEnv", "make_gym_vec_env", "make_training_env"]
+__all__ = [
+    "ENV_SPEC",
+    "VEC_ENVS",
+    "GymnasiumVecEnv",
+    "make_gym_vec_env",
+    "make_native_vec_env",
+    "make_training_env",
+]
 
 ENV_SPEC = "lc_env:LaneChange-v0"
+
+
+def _rows(info: dict[str, Any], n: int) -> list[dict[str, Any]] | None:
+    """Every sub-environment's info dict at once, when no key is masked out (the native vector
+    env): one pass over the columns instead of N passes over the keys. None otherwise."""
+    keys = [k for k in info if not k.startswith("_") and k not in ("final_info", "final_obs")]
+    if any(isinstance(info[k], dict) for k in keys):
+        return None
+    if not all(info.get(f"_{k}") is None or info[f"_{k}"].all() for k in keys):
+        return None
+    columns = [info[k].tolist() if isinstance(info[k], np.ndarray) else list(info[k]) for k in keys]
+    rows = [dict(zip(keys, values)) for values in zip(*columns)] if keys else [{} for _ in range(n)]
+    return rows
 
 
 def _unbatch(info: dict[str, Any], i: int) -> dict[str, Any]:
@@ -83,8 +107,15 @@ class GymnasiumVecEnv(VecEnv):
     def step_wait(self):
         obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
         dones = np.logical_or(terminated, truncated)
-        infos = [_unbatch(info, i) for i in range(self.num_envs)]
         final_info = info.get("final_info", {})
+        if dones.all() and (infos := _rows(final_info, self.num_envs)) is not None:
+            # Every episode ended (one-step episodes): build the N infos column-wise.
+            final_obs = info["final_obs"]
+            for i, row in enumerate(infos):
+                row["terminal_observation"] = final_obs[i]
+                row["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            return obs, np.asarray(rewards, dtype=np.float32), dones, infos
+        infos = [_unbatch(info, i) for i in range(self.num_envs)]
         for i in np.flatnonzero(dones):
             infos[i] = _unbatch(final_info, i)
             infos[i]["terminal_observation"] = info["final_obs"][i]
@@ -127,6 +158,17 @@ def make_gym_vec_env(
     return GymnasiumVecEnv(venv, monitor_wrapped=True)
 
 
+def make_native_vec_env(n_envs: int, env_kwargs: dict[str, Any]) -> VecEnv:
+    """The native numpy vector env of ``n_envs`` synthetic scenarios as an SB3 ``VecEnv``, with
+    ``VecMonitor`` episode statistics (``info["episode"]``: return ``r``, length ``l``, time
+    ``t``). ``env_kwargs`` are ``LaneChangeEnv``'s keywords; ``traffic`` must be synthetic."""
+    kwargs = {"traffic": "synthetic", **env_kwargs}
+    venv = gym.make_vec(
+        ENV_SPEC, num_envs=n_envs, vectorization_mode="vector_entry_point", **kwargs
+    )
+    return VecMonitor(GymnasiumVecEnv(venv))
+
+
 def make_training_env(
     n_envs: int, seed: int, env_kwargs: dict[str, Any], vec_env: str = "dummy"
 ) -> VecEnv:
@@ -140,8 +182,12 @@ def make_training_env(
     """
     if vec_env not in VEC_ENVS:
         raise ValueError(f"vec_env must be one of {', '.join(VEC_ENVS)}, got {vec_env!r}")
-    if vec_env == "gym-async":
-        venv = make_gym_vec_env(n_envs, env_kwargs)
+    if vec_env in ("gym-async", "native"):
+        venv = (
+            make_gym_vec_env(n_envs, env_kwargs)
+            if vec_env == "gym-async"
+            else make_native_vec_env(n_envs, env_kwargs)
+        )
         venv.seed(seed)
         return venv
     cls = SubprocVecEnv if vec_env == "subproc" else DummyVecEnv

@@ -28,6 +28,7 @@ import torch as th
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
 from lc_env.actions import sx_from_predict
+from lc_env.observation import is_scaled, observation_to_si, scale_observation
 from lc_env.validation import require_choice
 from planner.agents.config import ALGORITHMS
 from planner.inference import validate_inputs
@@ -51,6 +52,30 @@ into every ``model.zip`` by module path, so that path must stay importable: the 
 (which re-exports them), not this file's own name, which a later move could change."""
 
 
+def _as_model_observation(model: Any, observation: Any) -> Any:
+    """``observation`` in the kind the model was trained on: either of ``LaneChange-v0``'s
+    observations (SI or ``"scaled"``, recognised by their values) is converted to the kind of
+    ``model.observation_space``, so an agent plans on whichever the environment emits."""
+    if getattr(model, "_vec_normalize_env", None) is not None:
+        return observation  # training behind VecNormalize: these are its normalised values
+    obs = np.asarray(observation)
+    if obs.dtype.kind != "f" or obs.shape[-1:] != (3,) or obs.ndim not in (1, 2):
+        return observation  # not a lane-change observation: SB3 reports the problem
+    if not np.isfinite(obs).all():
+        return observation
+    space = model.observation_space
+    model_scaled = bool(np.all(space.low >= -1.0) and np.all(space.high <= 1.0))
+    try:
+        obs_scaled = is_scaled(obs.reshape(-1, 3))
+    except ValueError:
+        return observation  # neither kind throughout: passed on as given
+    if obs_scaled == model_scaled:
+        return observation
+    si = observation_to_si(obs)
+    out = scale_observation(si) if model_scaled else si
+    return out.reshape(obs.shape).astype(np.float32)
+
+
 def _lane_change_policy(base: type) -> type:
     """``base`` (an SB3 algorithm) as a lane-change policy.
 
@@ -65,7 +90,9 @@ def _lane_change_policy(base: type) -> type:
     """
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        return base.predict(self, observation, state, episode_start, deterministic)
+        return base.predict(
+            self, _as_model_observation(self, observation), state, episode_start, deterministic
+        )
 
     def plan_batch(self, X: Any) -> np.ndarray:
         """S_x (m), shape (N,), for X of shape (N, 3) [speed m/s, sx_min m, sx_max m]."""

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from lc_env.actions import sx_to_action
+from lc_env.observation import observation_to_si
 from lc_env.validation import (
     as_float_array,
     require_choice,
@@ -216,16 +217,17 @@ class _PlannerBase:
         """Stable-Baselines3 policy interface for ``LaneChange-v0`` observations.
 
         Args:
-            observation: [speed, sx_min, sx_max], shape (3,) or (N, 3) (a vectorised env).
+            observation: [speed, sx_min, sx_max], shape (3,) or (N, 3) (a vectorised env),
+                either observation the environment emits: SI (m/s, m, m) or ``"scaled"``
+                onto [-1, 1] (recognised by its values, :mod:`lc_env.observation`).
             state, episode_start: passed through / ignored (the planner has no memory).
             deterministic: ignored; planning is deterministic.
 
         Returns:
             ``(action, state)``: float32 actions in [-1, 1] of shape (1,) or (N, 1).
         """
-        obs = np.asarray(observation)
-        single = obs.ndim == 1
-        X = validate_inputs(obs)
+        single = np.ndim(observation) == 1
+        X = validate_inputs(observation_to_si(observation))
         sx = self.plan_batch(X)
         action = sx_to_action(sx, X[:, 1], X[:, 2]).astype(np.float32)[:, None]
         return (action[0] if single else action), state
