@@ -16,8 +16,9 @@ by its values alone, and the planners' and agents' ``predict`` accept either.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-from gymnasium import spaces
 
 from lc_env.constants import SPEED_RANGE, SX_BOUNDS
 from lc_env.validation import require_choice
@@ -46,8 +47,11 @@ _SCALED_TOL = 1e-4
 """Slack on [-1, 1] when recognising scaled observations (float32 rounding)."""
 
 
-def observation_space(kind: str = "si") -> spaces.Box:
+def observation_space(kind: str = "si") -> Any:
     """The ``Box(3,)`` float32 observation space of ``kind`` (:data:`OBSERVATIONS`)."""
+    # Imported here: the planners use this module at plan time, which needs numpy alone.
+    from gymnasium import spaces
+
     require_choice("observation", kind, OBSERVATIONS)
     if kind == "scaled":
         return spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)

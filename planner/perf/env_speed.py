@@ -15,7 +15,13 @@ import numpy as np
 import lc_env  # noqa: F401  (registers LaneChange-v0)
 from planner.perf.timing import Timing, measure
 
-__all__ = ["episode_runner", "synthetic_timing", "highway_timing", "highway_fast_reset_timing"]
+__all__ = [
+    "episode_runner",
+    "synthetic_timing",
+    "native_vector_timing",
+    "highway_timing",
+    "highway_fast_reset_timing",
+]
 
 
 def episode_runner(env) -> Callable[[int], None]:
@@ -56,3 +62,23 @@ def highway_fast_reset_timing(n: int = 300, repeat: int = 3) -> Timing:
             env.reset()
 
     return measure(run, n, repeat)
+
+
+def native_vector_timing(num_envs: int = 4096, steps: int = 200, repeat: int = 3) -> Timing:
+    """Timing of ``steps`` steps of the native vector env (synthetic, ``num_envs``
+    sub-environments, action 0): each step is ``num_envs`` complete episodes, so episodes/s is
+    ``num_envs`` × the step rate."""
+    venv = gym.make_vec(
+        "lc_env:LaneChange-v0",
+        num_envs=num_envs,
+        vectorization_mode="vector_entry_point",
+        traffic="synthetic",
+    )
+    venv.reset(seed=0)
+    actions = np.zeros((num_envs, 1), dtype=np.float32)
+
+    def run(n: int) -> None:
+        for _ in range(n):
+            venv.step(actions)
+
+    return measure(run, steps, repeat)

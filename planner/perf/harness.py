@@ -11,6 +11,7 @@ has a warm-up and repeats and is reported as min / median / max (:mod:`planner.p
 | highway ``"predict"`` episodes/s | raw ``highway-fast-v0`` resets/s | ≥ 0.75× |
 | highway ``"simulate"`` episodes/s | the same | report |
 | async vector env, 2 workers | single process | report scaling |
+| native vector env (synthetic, N = 4,096), episodes/s | single ``LaneChangeEnv`` episodes/s | ≥ 1,000,000 and ≥ 20× |
 | training the paper's five models at paper settings (``--training``) | — | ≤ 10 min |
 | fresh process: import + ``load_pretrained`` + first ``plan`` | — | ≤ 0.5 s, no torch / sklearn |
 | peak memory of that process | — | report |
@@ -40,6 +41,7 @@ from planner.perf.env_speed import (
     episode_runner,
     highway_fast_reset_timing,
     highway_timing,
+    native_vector_timing,
     synthetic_timing,
 )
 from planner.perf.timing import Timing, measure, per_call_ns
@@ -186,6 +188,14 @@ def measure_vector(args: PerfArgs) -> dict[str, Any]:
         vec_rate = 2 * tv.rates()["median"]
         out[traffic] = {"single_eps_per_s": single_rate, "async2_eps_per_s": vec_rate,
                         "scaling": vec_rate / single_rate}  # fmt: skip
+        if traffic == "synthetic":
+            n_native = 4096
+            native = native_vector_timing(n_native, max(args.vector_steps // 4, 10), args.repeat)
+            rate = n_native * native.rates()["median"]
+            out["native"] = {"num_envs": n_native, "eps_per_s": rate,
+                             "eps_per_s_min": n_native * native.rates()["min"],
+                             "eps_per_s_max": n_native * native.rates()["max"],
+                             "over_single": rate / single_rate}  # fmt: skip
     return out
 
 
