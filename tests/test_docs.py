@@ -106,8 +106,12 @@ def _check_parses(argv: list[str]) -> None:
         assert callable(ns.func)
     elif prog == ".venv/bin/python" and args[:1] == ["-c"]:
         compile(args[1], "<docs>", "exec")
-    elif prog == ".venv/bin/python" and args[:2] in (["-m", "pytest"], ["-m", "rl_zoo3.train"]):
-        pass  # the test command itself; rl_zoo3's parser is its own (tested with rl-zoo3)
+    elif prog == ".venv/bin/python" and args[:2] in (
+        ["-m", "pytest"],
+        ["-m", "rl_zoo3.train"],
+        ["-m", "rl_zoo3.enjoy"],
+    ):
+        pass  # the test command itself; rl_zoo3's parsers are its own (tested with rl-zoo3)
     elif prog == ".venv/bin/python" and args and args[0].startswith("benchmarks/research/"):
         module = load_script(Path(args[0]).stem)
         import argparse

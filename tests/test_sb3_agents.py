@@ -7,7 +7,6 @@ import importlib.util
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -249,31 +248,62 @@ def test_cli_bad_input_is_one_line(capsys, monkeypatch, tmp_path):
     assert "lc-planner[tensorboard]" in capsys.readouterr().err
 
 
+_ZOO_YAML = """\
+LaneChange-v0:
+  env_kwargs:
+    traffic: synthetic
+    profile: comfort
+    observation: scaled
+    reward_config: {excess_weight: 3.0, collision_penalty: 20.0}
+  n_envs: 2
+  n_timesteps: 300
+  policy: MlpPolicy
+  gamma: 0.0
+  learning_starts: 100
+"""
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl-zoo3 not installed")
 @pytest.mark.parametrize(
     "algo, conf",
-    [("sac", None), ("sac", "benchmarks/rl_zoo/sac.yml"), ("td3", "benchmarks/rl_zoo/td3.yml")],
-)
+    [("sac", None), ("sac", "planner.agents.zoo.sac"), ("td3", "planner.agents.zoo.td3"),
+     ("ppo", "planner.agents.zoo.ppo"), ("td3", "yaml")],
+)  # fmt: skip
 def test_rl_zoo_trains_with_tiny_budget(tmp_path, algo, conf):
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", algo, "--env", "LaneChange-v0"]
-    cmd += ["--gym-packages", "lc_env", "-n", "300", "--seed", "0", "-f", str(tmp_path)]
+    cmd += ["--gym-packages", "lc_env", "-n", "300", "--seed", "0", "-f", str(tmp_path / "logs")]
     # One torch thread: rl_zoo3's default (all cores) crawls when the machine is busy.
     cmd += ["--eval-freq", "-1", "--num-threads", "1"]
     if conf is None:  # rl_zoo3's "default" hyperparameters; synthetic traffic keeps it quick
         cmd += ["--env-kwargs", "traffic:'synthetic'"]
-    else:
-        cmd += ["--conf-file", str(Path(__file__).resolve().parents[1] / conf)]
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    elif conf == "yaml":  # a user's own file, setting a config keyword as a plain mapping
+        (tmp_path / "mine.yml").write_text(_ZOO_YAML)
+        cmd += ["--conf-file", str(tmp_path / "mine.yml")]
+    else:  # shipped in the package: a module path works wherever it is installed
+        cmd += ["--conf-file", conf]
+    if algo == "ppo":
+        cmd += ["--hyperparams", "n_steps:64", "batch_size:64"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
-    assert list(tmp_path.rglob("LaneChange-v0.zip"))
+    zips = list(tmp_path.rglob("LaneChange-v0.zip"))
+    assert zips
+    run = zips[0].parent
+    if conf == "yaml":
+        saved = (run / "LaneChange-v0" / "config.yml").read_text()
+        assert "excess_weight" in saved and "collision_penalty" in saved
     if conf is not None:
-        assert list(tmp_path.rglob("vecnormalize.pkl"))
-        run = next(tmp_path.rglob("LaneChange-v0.zip")).parent
+        assert not list(tmp_path.rglob("vecnormalize.pkl"))  # the scaled observation needs none
         argv = ["--run", str(run), "--algo", algo, "--profile", "comfort"]
         from scripts import load_script
 
         assert load_script("zoo_yardstick").main(argv) == 0
+    if conf == "planner.agents.zoo.td3":  # rl_zoo3.enjoy as docs/rl.md runs it
+        enjoy = [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", algo, "--env", "LaneChange-v0"]
+        enjoy += ["--gym-packages", "lc_env", "-f", str(tmp_path / "logs"), "--exp-id", "1"]
+        enjoy += ["-n", "5", "--no-render", "--num-threads", "1"]
+        res = subprocess.run(enjoy, capture_output=True, text=True, timeout=300, cwd=tmp_path)
+        assert res.returncode == 0 and "Mean reward" in res.stdout, res.stderr[-2000:]
 
 
 @pytest.mark.parametrize(
