@@ -5,8 +5,9 @@
   :data:`~lc_env.constants.SX_BOUNDS`).
 - ``"scaled"``: the same three values mapped linearly from those bounds onto [-1, 1]
   (z = 2 (x − low) / (high − low) − 1), float32. This is what networks with SB3's default
-  settings learn from: raw SI inputs of 5 to 250 saturate a tanh layer and, with default
-  hyperparameters, TD3 collapsed onto a = +1 (docs/rl.md).
+  settings learn from: raw SI inputs of 5 to 250 saturate a tanh layer (with SB3's default
+  hyperparameters on the SI observation, TD3 after 5,000 steps collapsed onto a = +1, always
+  S_x,max, as reported in issue 13).
 
 The observation space says which one an environment emits: ``Box([5.556, 5, 5], [33.333, 250,
 250])`` or ``Box(-1, 1, (3,))``. The two never overlap, because an SI observation has

@@ -4,7 +4,7 @@
 traffic="synthetic", ...)`` returns a :class:`LaneChangeVectorEnv`. It samples, scores and
 redraws all N scenarios with numpy at once, with no Python loop over sub-environments, so it
 runs far faster than ``SyncVectorEnv`` / ``AsyncVectorEnv`` of single environments (measured in
-docs/rl.md, "Vector environments").
+docs/environment.md, "The native vector env", and docs/performance.md).
 
 Seeding rule. Sub-environment i of ``reset(seed=s)`` is exactly ``LaneChangeEnv`` after
 ``reset(seed=s + i)`` — the rule of Gymnasium's own ``SyncVectorEnv`` — and every later episode
@@ -28,6 +28,7 @@ from gymnasium.vector.utils import batch_space
 
 from lc_env.actions import ACTION_HIGH, ACTION_LOW
 from lc_env.constants import DEFAULT_LANE_WIDTH, SAFETY_CHECKS, SPEED_RANGE, SX_BOUNDS
+from lc_env.env import jsonable_spec
 from lc_env.gap_acceptance import GapAcceptanceConfig
 from lc_env.observation import OBSERVATIONS, observation_space, to_observation
 from lc_env.optimum import LIMIT_RTOL
@@ -83,6 +84,17 @@ class LaneChangeVectorEnv(gym.vector.VectorEnv):
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+    _spec = None
+
+    @property
+    def spec(self) -> Any:
+        """The ``EnvSpec`` of ``gym.make_vec``, config dataclasses among its kwargs stored as
+        dicts of their fields (as ``LaneChangeEnv.spec``), so it survives a JSON round trip."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: Any) -> None:
+        self._spec = jsonable_spec(value)
 
     def __init__(
         self,

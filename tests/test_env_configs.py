@@ -116,3 +116,25 @@ def test_deepcopy_and_pickle_after_render(traffic):
     for clone in (copy.deepcopy(env), pickle.loads(pickle.dumps(env))):
         assert clone.scenario.speed == env.scenario.speed
         np.testing.assert_array_equal(clone.render(), frame)
+
+
+def test_planner_configs_take_mappings_too():
+    from planner.personalization.options import PersonalizeConfig, ReadOptions
+    from planner.training import GateConfig, TrainConfig
+    from planner.training.gate import fit_gate
+
+    rng = np.random.default_rng(0)
+    X = np.column_stack(
+        [rng.uniform(10, 30, 40), rng.uniform(10, 40, 40), rng.uniform(60, 200, 40)]
+    )
+    y = X[:, 2] - 1.0
+    rows = (X, y, y + 5.0, y + rng.normal(0, 3, 40))
+    typed = fit_gate(rows, rows, GateConfig(tau_step=0.1))
+    plain = fit_gate(rows, rows, {"tau_step": 0.1})
+    assert typed.tau == plain.tau and np.array_equal(typed.taus, plain.taus)
+    with pytest.raises(ValueError, match=r"config: unknown key\(s\) 'step' for GateConfig"):
+        fit_gate(rows, rows, {"step": 0.1})
+    from_mapping = PersonalizeConfig().train_config({"max_epochs": 7})
+    assert isinstance(from_mapping, TrainConfig) and from_mapping.max_epochs == 7
+    reading = ReadOptions(data_format="highd", extraction={"out_of_range": "reject"})
+    assert reading.extraction.out_of_range == "reject"

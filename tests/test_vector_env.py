@@ -64,6 +64,17 @@ def test_same_seed_same_episodes_as_single_envs_under_the_seed_plus_i_rule(obser
             np.testing.assert_array_equal(obs[i], env.reset()[0])  # the next unseeded reset
 
 
+def test_vector_spec_survives_a_json_round_trip():
+    from gymnasium.envs.registration import EnvSpec
+
+    from lc_env.scoring import RewardConfig
+
+    venv = _vec(3, reward_config=RewardConfig(excess_weight=3.0))
+    spec = EnvSpec.from_json(venv.spec.to_json())
+    assert spec.kwargs["reward_config"] == {"excess_weight": 3.0, "collision_penalty": 50.0}
+    assert spec.kwargs["num_envs"] == 3
+
+
 def test_seeding_is_reproducible_and_takes_a_seed_list():
     a, b = _vec(4), _vec(4)
     np.testing.assert_array_equal(a.reset(seed=3)[0], b.reset(seed=[3, 4, 5, 6])[0])

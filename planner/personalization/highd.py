@@ -70,7 +70,7 @@ from pathlib import Path
 import numpy as np
 
 from lc_env.gap_acceptance import GapAcceptanceConfig
-from lc_env.validation import as_float_array, require_choice, require_positive
+from lc_env.validation import as_config, as_float_array, require_choice, require_positive
 from planner.personalization.highd_extraction import (
     LaneChange,
     Tracks,
@@ -495,7 +495,7 @@ def read_highd(
     Raises:
         RecordsError: listing every problem with the files, one per line.
     """
-    cfg = config or ExtractionConfig()
+    cfg = as_config("config", config, ExtractionConfig)
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
     triples = [t for p in paths for t in recording_files(p)]

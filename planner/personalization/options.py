@@ -9,14 +9,14 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from lc_env.constants import DEFAULT_LANE_WIDTH
-from lc_env.validation import require_choice, require_int
+from lc_env.validation import as_config, require_choice, require_int
 from planner.catalog import resolve_planner
 from planner.inference import GatedPlanner, SingleHeadPlanner
 from planner.personalization.highd import ExtractionConfig, read_highd
@@ -88,10 +88,11 @@ class PersonalizeConfig:
         object.__setattr__(self, "split", _checked_split(self.split))
         baseline_row_count(self.baseline_rows, 10, 10)  # validates
 
-    def train_config(self, base: TrainConfig | None = None) -> TrainConfig:
-        """``base`` (default :class:`~planner.training.config.TrainConfig`) with this P head."""
+    def train_config(self, base: TrainConfig | Mapping[str, Any] | None = None) -> TrainConfig:
+        """``base`` (default :class:`~planner.training.config.TrainConfig`, or a mapping of its
+        fields) with this P head."""
         return replace(
-            TrainConfig() if base is None else base,
+            as_config("train_config", base, TrainConfig),
             p_head=self.p_head,
             p_hidden=self.p_hidden if self.p_head == "hidden" else 0,
             physics_degree=self.physics_degree,
@@ -185,6 +186,10 @@ class ReadOptions:
             self.vehicle_classes is not None or self.extraction is not None
         ):
             raise ValueError("vehicle_classes and extraction apply to highD recordings only")
+        if self.extraction is not None:
+            object.__setattr__(
+                self, "extraction", as_config("extraction", self.extraction, ExtractionConfig)
+            )
 
     def describe(self) -> dict[str, Any]:
         """The options as the report records them."""
@@ -206,7 +211,7 @@ def _legacy_reading(legacy: dict[str, Any], reading: ReadOptions | None) -> Read
     if unknown:
         raise TypeError(f"unexpected keyword argument(s): {', '.join(unknown)}")
     if not legacy:
-        return reading
+        return None if reading is None else as_config("reading", reading, ReadOptions)
     if reading is not None:
         raise ValueError("give the reading options either as reading=ReadOptions(...) or alone")
     warnings.warn(

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from lc_env.constants import G, mps_to_kmh
-from lc_env.validation import require_int
+from lc_env.validation import as_config, require_int
 from planner.catalog import resolve_planner
 from planner.datasets import Dataset
 from planner.inference import GatedPlanner, SingleHeadPlanner
@@ -263,7 +263,7 @@ def personalize_from_records(
     """
     baseline = _legacy_baseline(legacy, baseline)
     reading = _legacy_reading(legacy, reading) or ReadOptions()
-    config = PersonalizeConfig() if config is None else config
+    config = as_config("config", config, PersonalizeConfig)
     if not isinstance(config, PersonalizeConfig):
         raise ValueError(f"config must be a PersonalizeConfig, got {type(config).__name__}")
     seed = require_int("seed", seed, minimum=0)
@@ -272,7 +272,7 @@ def personalize_from_records(
     _require_enough(records, config.split)
     base_planner = resolve_planner(base)
     train_config = config.train_config(train_config)
-    gate_config = replace(GateConfig() if gate_config is None else gate_config, method=config.gate)
+    gate_config = replace(as_config("gate_config", gate_config, GateConfig), method=config.gate)
     baseline = (baseline or BaselineData()).completed(base_planner)
     n = len(records)
     train, val, test = records.to_dataset().split(

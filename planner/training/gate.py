@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 from sklearn.linear_model import LogisticRegression
 
-from lc_env.validation import as_float_array, require_choice, require_int
+from lc_env.validation import as_config, as_float_array, require_choice, require_int
 from planner.inference.gate import (
     GATE_METHODS,
     SUPPORT_PROBABILITY,
@@ -302,7 +302,7 @@ def fit_gate(
         personal_inputs: density-ratio gate only: every personal input (M, 3) the P head was
             trained or validated on (default: the personal validation inputs).
     """
-    config = GateConfig() if config is None else config
+    config = as_config("config", config, GateConfig)
     arrays = {}
     for domain, (X, y, pb, pp) in (("personal", personal), ("baseline", baseline)):
         X = as_float_array(f"{domain} X", X)

@@ -19,6 +19,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from types import MappingProxyType
 
+from lc_env.validation import as_config
 from planner.catalog import SHIPPED, SHIPPED_PLANNERS
 from planner.datasets import Dataset
 from planner.inference import GatedPlanner, SingleHeadPlanner
@@ -127,9 +128,9 @@ def train_models(
     ``metadata["stages"]`` and the data it saw in ``metadata["data_spec"]``. Returns the models
     in training order.
     """
-    config = TrainConfig() if config is None else config
-    gate_config = GateConfig() if gate_config is None else gate_config
-    data = DataSpec() if data is None else data
+    config = as_config("config", config, TrainConfig)
+    gate_config = as_config("gate_config", gate_config, GateConfig)
+    data = as_config("data", data, DataSpec)
     unknown = [n for n in names if n not in MODEL_NAMES]
     if unknown or not names:
         raise ValueError(f"models must be among {', '.join(MODEL_NAMES)}, got {list(names)!r}")

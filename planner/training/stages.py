@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from lc_env.validation import as_config
 from planner.datasets import Dataset, splits_from_source
 from planner.inference import (
     GatedPlanner,
@@ -92,7 +93,7 @@ def train_single_head(
     ``source`` describes where the data came from (see :meth:`DataSpec.source`); stored so that
     :func:`personalize` can regenerate the validation split.
     """
-    config = TrainConfig() if config is None else config
+    config = as_config("config", config, TrainConfig)
     train = _check_dataset("train", train, MIN_TRAIN_RECORDS)
     val = _check_dataset("val", val, 1)
     scaler = RobustScaler.fit(train.X)
@@ -358,8 +359,8 @@ def train_p_head(
     ``baseline_val`` (against the baseline labels). ``test`` / ``baseline_test`` are only
     evaluated.
     """
-    config = TrainConfig() if config is None else config
-    gate_config = GateConfig() if gate_config is None else gate_config
+    config = as_config("config", config, TrainConfig)
+    gate_config = as_config("gate_config", gate_config, GateConfig)
     data = _Stage2Data(
         _check_dataset("train", train, MIN_TRAIN_RECORDS),
         _check_dataset("val", val, MIN_GATE_RECORDS),
@@ -456,7 +457,7 @@ def refit_gate(
             f"planner {planner.name!r} does not record a regenerable data source; refit its gate "
             "with planner.training.personalize"
         )
-    gate_config = GateConfig() if gate_config is None else gate_config
+    gate_config = as_config("gate_config", gate_config, GateConfig)
     train, val, _ = splits_from_source(source)
     data = _Stage2Data(train, val, baseline_splits(planner)[0])
     head = _TrainedHead(planner.p_head, {}, planner.law, planner.yj_p, None)

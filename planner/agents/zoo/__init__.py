@@ -9,7 +9,7 @@ wherever the package is installed::
 
 Every module here trains on synthetic traffic with the comfort profile and the ``"scaled"``
 observation (:mod:`lc_env.observation`), so no ``VecNormalize`` is needed and the saved model
-plans on the environment's own observations (docs/rl.md, "RL Zoo"). ``--env-kwargs`` or a YAML
+plans on the environment's own observations (docs/rl.md, "The environment in RL loops people use"). ``--env-kwargs`` or a YAML
 file of your own can change any environment keyword, configs included, as plain mappings.
 """
 
