@@ -16,7 +16,7 @@ SCRIPTS = sorted(p.stem for p in RESEARCH.glob("*.py"))
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 10
+    assert len(SCRIPTS) == 11
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -124,3 +124,14 @@ def test_render_frames(tmp_path):
         "highway_frame.png",
         "synthetic_frame.png",
     }
+
+
+def test_sb3_defaults(tmp_path, capsys):
+    out = tmp_path / "d.json"
+    code = load_script("sb3_defaults").main(
+        ["--algos", "td3", "--steps", "200", "--yardstick", "30", "--json", str(out)]
+    )
+    rows = json.loads(out.read_text())["rows"]
+    assert code == (0 if rows[0]["met"] else 1)
+    assert rows[0]["algo"] == "td3" and rows[0]["steps"] == 200 and rows[0]["n"] == 30
+    assert "| TD3 | 200 |" in capsys.readouterr().out
