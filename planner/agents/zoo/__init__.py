@@ -17,10 +17,24 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["ENV_KWARGS", "common"]
+__all__ = ["ENV_KWARGS", "OFF_POLICY", "common"]
 
 ENV_KWARGS: dict[str, Any] = {"traffic": "synthetic", "profile": "comfort", "observation": "scaled"}
 """The environment keywords every shipped configuration uses."""
+
+
+OFF_POLICY: dict[str, Any] = {
+    "n_envs": 4,
+    "n_timesteps": 50_000,
+    "policy_kwargs": "dict(net_arch=[64, 64])",
+    "learning_rate": 1e-3,
+    "buffer_size": 100_000,
+    "learning_starts": 1000,
+    "batch_size": 256,
+    "train_freq": 1,
+    "gradient_steps": 1,
+}
+"""The settings SAC and TD3 share (those of ``lc-planner train-agent``, 64×64 networks)."""
 
 
 def common(**settings: Any) -> dict[str, Any]:

@@ -1,15 +1,5 @@
 """SAC for ``LaneChange-v0``: ``--conf-file planner.agents.zoo.sac``."""
 
-from planner.agents.zoo import common
+from planner.agents.zoo import OFF_POLICY, common
 
-hyperparams = common(
-    n_envs=4,
-    n_timesteps=50_000,
-    policy_kwargs="dict(net_arch=[64, 64])",
-    learning_rate=1e-3,
-    buffer_size=100_000,
-    learning_starts=1000,
-    batch_size=256,
-    train_freq=1,
-    gradient_steps=1,
-)
+hyperparams = common(**OFF_POLICY)
