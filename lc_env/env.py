@@ -177,7 +177,12 @@ class LaneChangeEnv(gym.Env):
     - ``safety_check``: ``"predict"`` (constant-speed prediction of the surrounding vehicles, fast)
       or ``"simulate"`` (closed loop: highway-env's IDM/MOBIL vehicles react while the ego follows
       the planned trajectory; collisions come from highway-env's collision test).
-    - ``render_mode``: ``None`` | ``"rgb_array"`` | ``"human"``.
+    - ``render_mode``: ``None`` | ``"rgb_array"`` | ``"rgb_array_list"`` | ``"human"``. Highway
+      frames (960×360) carry a text overlay, a stretched overview with the path and the feasible
+      range, and a true-scale close-up (:mod:`lc_env.rendering`); synthetic frames are a plot of
+      y(x) and a_y(x). ``"rgb_array_list"`` returns every frame since the last ``reset`` or
+      ``render``: the decision, then with ``safety_check="simulate"`` one frame per step of the
+      closed loop (an animation of the executed lane change), else the outcome.
     - ``observation``: ``"si"`` (default) | ``"scaled"`` (above).
     - ``reward_config``: :class:`lc_env.scoring.RewardConfig`.
     - ``gap_acceptance``: :class:`lc_env.gap_acceptance.GapAcceptanceConfig` (highway).
@@ -188,7 +193,7 @@ class LaneChangeEnv(gym.Env):
     ``gym.make("lc_env:LaneChange-v0", reward_config={"collision_penalty": 10.0})``.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 2}
+    metadata = {"render_modes": ["human", "rgb_array", "rgb_array_list"], "render_fps": 2}
     _spec = None
 
     @property
@@ -253,6 +258,7 @@ class LaneChangeEnv(gym.Env):
         self._done = True
         self._last: dict[str, Any] | None = None  # what render() draws after a step
         self._renderer = None
+        self._frames: list[np.ndarray] = []  # render_mode="rgb_array_list": frames not yet returned
 
     # ------------------------------------------------------------------ episode
     @property
@@ -293,6 +299,8 @@ class LaneChangeEnv(gym.Env):
         }
         if self.render_mode == "human":
             self.render()
+        elif self.render_mode == "rgb_array_list":
+            self._frames = [self._frame()]
         return self._obs.copy(), info
 
     def _given_scenario(self, given: object) -> Scenario:
@@ -340,12 +348,17 @@ class LaneChangeEnv(gym.Env):
             )
         a, sx = self._action_to_sx(action)
         sc = self._scenario
-        reward, info, safety = self._outcome(sc, sx)
+        closed_loop_frames = self.render_mode == "rgb_array_list" and sc.scene is not None
+        reward, info, safety = self._outcome(sc, sx, record_frames=closed_loop_frames)
         self._done = True
         info = {"action": a, **info}
         self._last = {"sx": sx, **safety}
         if self.render_mode == "human":
             self.render()
+        elif self.render_mode == "rgb_array_list" and not (
+            closed_loop_frames and safety["safety_check"] == "simulate"
+        ):
+            self._frames.append(self._frame())
         return self._obs.copy(), reward, True, False, info
 
     def evaluate(self, sx: float) -> tuple[float, dict[str, Any]]:
@@ -368,9 +381,12 @@ class LaneChangeEnv(gym.Env):
         reward, info, _ = self._outcome(sc, sx_f)
         return reward, info
 
-    def _outcome(self, sc: Scenario, sx: float) -> tuple[float, dict[str, Any], dict[str, Any]]:
-        """Reward, step info and the safety record of lane change ``sx`` in scenario ``sc``."""
-        safety = self._safety(sc, sx)
+    def _outcome(
+        self, sc: Scenario, sx: float, record_frames: bool = False
+    ) -> tuple[float, dict[str, Any], dict[str, Any]]:
+        """Reward, step info and the safety record of lane change ``sx`` in scenario ``sc``
+        (``record_frames``: collect a frame per closed-loop step for ``rgb_array_list``)."""
+        safety = self._safety(sc, sx, record_frames)
         s = score_one(
             sx,
             sc.speed,
@@ -393,7 +409,7 @@ class LaneChangeEnv(gym.Env):
         }
         return float(s["reward"]), info, safety
 
-    def _safety(self, sc: Scenario, sx: float) -> dict[str, Any]:
+    def _safety(self, sc: Scenario, sx: float, record_frames: bool = False) -> dict[str, Any]:
         if sc.vehicles is None or (len(sc.vehicles) == 0 and sc.scene is None):
             return {
                 "collision": False,
@@ -404,7 +420,12 @@ class LaneChangeEnv(gym.Env):
         if self.safety_check == "simulate" and sc.scene is not None:
             from lc_env.scenarios.highway import simulate_lane_change
 
-            out = simulate_lane_change(sc, sx, self.gap_acceptance)
+            def record(t: float, crashed: bool) -> None:
+                self._frames.append(self._frame({"sx": sx, "collision": crashed}, t))
+
+            out = simulate_lane_change(
+                sc, sx, self.gap_acceptance, on_step=record if record_frames else None
+            )
             return {**out, "safety_check": "simulate"}
         sy = sc.direction * sc.lane_width
         gap, ttc = clearance_along(sx, sc.speed, sc.vehicles, sy, self.gap_acceptance)
@@ -421,11 +442,24 @@ class LaneChangeEnv(gym.Env):
             return None
         if self._scenario is None:
             raise gym.error.ResetNeeded("LaneChange-v0: call reset() before render()")
+        if self.render_mode == "rgb_array_list":
+            frames, self._frames = self._frames, []
+            return frames
+        return self._renderer_for_scenario().render(self._scenario, self._last)
+
+    def _renderer_for_scenario(self):
         from lc_env import rendering
 
-        if self._renderer is None:
-            self._renderer = rendering.make_renderer(self)
-        return self._renderer.render(self._scenario, self._last)
+        self._renderer = rendering.make_renderer(self, self._scenario, self._renderer)
+        return self._renderer
+
+    def _frame(self, last: dict[str, Any] | None = None, t: float | None = None) -> np.ndarray:
+        """One rgb frame of the current scenario (for ``rgb_array_list``): ``last`` None draws
+        the decision; ``t`` is the closed loop's time (s), shown by highway frames."""
+        renderer = self._renderer_for_scenario()
+        if t is not None:
+            return renderer.frame(self._scenario, last, t)
+        return renderer.render(self._scenario, last if last is not None else self._last)
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -1,30 +1,54 @@
 """Rendering of ``LaneChange-v0``.
 
-- Highway scenarios: highway-env's own road and vehicle graphics (pygame) drawn onto an
-  off-screen surface, with the planned lane change as a polyline. No display is needed for
-  ``rgb_array``; ``human`` opens a pygame window. (We draw with highway-env's ``RoadGraphics`` /
-  ``VehicleGraphics`` directly rather than its ``EnvViewer``, which is tied to its own envs.)
-- Synthetic (and given) scenarios: a matplotlib figure of y(x) and a_y(x), drawn with the Agg
-  canvas (``rgb_array``) or in a pyplot window (``human``).
+- Highway scenarios (:class:`HighwayRenderer`): a 960×360 frame in three bands, drawn with
+  pygame off-screen (no display needed for ``rgb_array``; ``human`` opens a window):
+
+  1. a text overlay: V_s, the feasible range, the chosen S_x and its duration, peak |a_y|
+     against the profile's limit (met or not), collision, and the time since the decision;
+  2. an overview of the whole manoeuvre, 25 m behind to 275 m ahead of the decision point, with
+     the lateral axis stretched (a 300 m × 7 m scene does not fit a frame at one scale): lanes,
+     vehicles, the planned path and the feasible range of end points [S_x,min, S_x,max] shaded on
+     the target lane, with distance ticks from the decision point;
+  3. a true-scale close-up around the ego drawn with highway-env's own ``RoadGraphics`` /
+     ``VehicleGraphics``, with the same path.
+
+  Everything is in road coordinates: the path is the cubic from the ego's lane centre at the
+  decision, as executed in the closed loop. (We draw with highway-env's graphics classes
+  directly rather than its ``EnvViewer``, which is tied to its own envs.)
+- Synthetic (and given) scenarios (:class:`PlotRenderer`): a matplotlib figure of y(x) and
+  a_y(x), drawn with the Agg canvas (``rgb_array``) or in a pyplot window (``human``).
+
+Renderers keep no pygame objects between calls (fonts are cached per process), so an
+environment that has rendered can still be deep-copied and pickled.
 """
 
 from __future__ import annotations
 
+import functools
+import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from lc_env.constants import mps_to_kmh
-from lc_env.trajectory import lateral_accel, lateral_offset
+from lc_env.optimum import within_limit
+from lc_env.trajectory import lane_change_figures_one, lateral_accel, lateral_offset
 
-__all__ = ["make_renderer", "HighwayRenderer", "PlotRenderer"]
+__all__ = ["make_renderer", "HighwayRenderer", "PlotRenderer", "OverviewGeometry"]
 
 
-def make_renderer(env: Any):
-    """The renderer for ``env``'s traffic source and render mode."""
-    if env.traffic == "highway":
-        return HighwayRenderer(env.render_mode)
-    return PlotRenderer(env.render_mode, env.a_lim)
+def make_renderer(env: Any, scenario: Any, current: Any = None):
+    """The renderer for ``scenario`` in ``env``'s render mode: highway frames for a scenario with
+    a highway-env scene, the plot otherwise (synthetic, or a given scenario on a highway env).
+    ``current`` is reused when it is already the right kind."""
+    mode = "human" if env.render_mode == "human" else "rgb_array"
+    cls = HighwayRenderer if getattr(scenario, "scene", None) is not None else PlotRenderer
+    if isinstance(current, cls):
+        return current
+    if current is not None:
+        current.close()
+    return cls(mode, env.a_lim)
 
 
 class PlotRenderer:
@@ -89,60 +113,283 @@ class PlotRenderer:
         self._fig = None
 
 
-class HighwayRenderer:
-    """Road, vehicles (ego green, crashed red) and the planned path (red line).
+@functools.lru_cache(maxsize=8)
+def _font(size: int):
+    """pygame's default font at ``size`` px, made once per process (a Font cannot be pickled,
+    so no renderer holds one)."""
+    import pygame
 
-    The view starts just behind the ego's position at the decision and spans about 270 m ahead,
-    enough for the longest lane change. After a ``"simulate"`` step the vehicles are drawn at the
-    end of the closed loop (where a collision happened, if any); otherwise at the decision.
+    pygame.font.init()
+    return pygame.font.Font(None, size)
+
+
+@dataclass(frozen=True)
+class OverviewGeometry:
+    """How the overview band maps road coordinates (m) to frame pixels (column, row).
+
+    Attributes:
+        x_start: road x at the band's left edge, m.
+        x_scale: pixels per metre along the road.
+        y_mid: road y at the band's vertical centre, m (midway between the ego's lane and the
+            target lane).
+        y_scale: pixels per metre across the road (stretched: ``y_scale / x_scale`` times).
+        top: first frame row of the band.
+        height: rows of the band.
     """
 
-    PATH_COLOR = (220, 40, 40)
+    x_start: float
+    x_scale: float
+    y_mid: float
+    y_scale: float
+    top: int
+    height: int
 
-    def __init__(self, mode: str, size_px: tuple[int, int] = (960, 160), scaling: float = 3.5):
+    def column(self, x: float) -> float:
+        """Frame column of road x (m)."""
+        return (x - self.x_start) * self.x_scale
+
+    def row(self, y: float) -> float:
+        """Frame row of road y (m); y grows downwards, as in highway-env."""
+        return self.top + 0.5 * self.height + (y - self.y_mid) * self.y_scale
+
+    def pixel(self, x: float, y: float) -> tuple[float, float]:
+        """(column, row) of the road point (x, y), m."""
+        return self.column(x), self.row(y)
+
+
+class HighwayRenderer:
+    """Frames of a highway scenario: text overlay, stretched overview, true-scale close-up.
+
+    Drawn at the decision (before a step: no path yet) or after it: with
+    ``safety_check="simulate"`` the vehicles stand where the closed loop left them (where a
+    collision happened, if any), otherwise at the decision. :meth:`frame` also draws any moment
+    of a running closed loop (``t``, s since the decision): the environment's
+    ``render_mode="rgb_array_list"`` collects one such frame per simulation step.
+
+    Colours: ego green (red once crashed), other vehicles blue, planned path red, feasible range
+    of end points green.
+    """
+
+    SIZE = (960, 360)
+    TEXT_HEIGHT = 64
+    OVERVIEW_HEIGHT = 150
+    BEHIND_M = 25.0
+    AHEAD_M = 275.0
+    CLOSEUP_SCALING = 12.0
+    """Pixels per metre of the close-up (an 80 m window)."""
+    PATH_COLOR = (220, 40, 40)
+    RANGE_COLOR = (40, 170, 60)
+    ASPHALT = (100, 100, 100)
+    VERGE = (200, 205, 190)
+    TEXT_BG = (28, 30, 34)
+    EGO_COLOR = (50, 200, 0)
+    OTHER_COLOR = (100, 200, 255)
+    CRASH_COLOR = (255, 100, 100)
+
+    def __init__(self, mode: str, a_lim: float) -> None:
         import pygame
 
         self.mode = mode
-        self.size_px = size_px
-        self.scaling = scaling
+        self.a_lim = float(a_lim)
+        self.size_px = self.SIZE
         self._screen = None
         del pygame  # imported to fail early if missing; not kept (a module cannot be pickled)
 
-    def render(self, scenario, last: dict | None) -> np.ndarray | None:
+    # ----------------------------------------------------------------- geometry
+    def geometry(self, scenario) -> OverviewGeometry:
+        """The overview band's mapping for ``scenario`` (fixed for the whole episode)."""
+        x0, y0 = scenario.scene.start_position
+        w = self.SIZE[0]
+        x_scale = w / (self.BEHIND_M + self.AHEAD_M)
+        sy = scenario.lane_width
+        # Two lanes plus a metre of verge on each side fill the band.
+        y_scale = self.OVERVIEW_HEIGHT / (2.0 * sy + 2.0)
+        return OverviewGeometry(
+            x_start=float(x0) - self.BEHIND_M,
+            x_scale=x_scale,
+            y_mid=float(y0) + 0.5 * scenario.direction * sy,
+            y_scale=y_scale,
+            top=self.TEXT_HEIGHT,
+            height=self.OVERVIEW_HEIGHT,
+        )
+
+    @staticmethod
+    def path_points(scenario, sx: float, n: int = 80, tail_m: float = 30.0) -> np.ndarray:
+        """The planned path in road coordinates, shape (n + 1, 2) [x m, y m]: the cubic from the
+        ego's lane centre at the decision to the target lane's, then ``tail_m`` straight on."""
+        x0, y0 = scenario.scene.start_position
+        x = np.linspace(0.0, sx, n)
+        y = scenario.direction * lateral_offset(x, sx, scenario.lane_width)
+        pts = np.column_stack([x0 + x, y0 + y])
+        return np.vstack([pts, [x0 + sx + tail_m, y0 + y[-1]]])
+
+    # ------------------------------------------------------------------ drawing
+    def render(self, scenario, last: dict | None, t: float | None = None) -> np.ndarray | None:
+        """The frame (H, W, 3) uint8 for ``rgb_array``; shows it and returns None for ``human``."""
+        frame = self.frame(scenario, last, t)
+        if self.mode != "human":
+            return frame
+        import pygame
+
+        if self._screen is None:
+            pygame.display.init()
+            pygame.display.set_caption("LaneChange-v0")
+            self._screen = pygame.display.set_mode(self.SIZE)
+        for event in pygame.event.get():
+            if event.type == pygame.QUIT:
+                self.close()
+                return None
+        self._screen.blit(pygame.surfarray.make_surface(np.moveaxis(frame, 0, 1)), (0, 0))
+        pygame.display.flip()
+        return None
+
+    def frame(self, scenario, last: dict | None, t: float | None = None) -> np.ndarray:
+        """Draw one frame, shape (360, 960, 3) uint8.
+
+        Args:
+            scenario: a highway :class:`~lc_env.scenarios.base.Scenario` (with its scene).
+            last: None before the decision, else at least ``{"sx": m, "collision": bool}``.
+            t: time since the decision, s, shown in the overlay (None: not shown).
+        """
+        import pygame
+
+        surface = pygame.Surface(self.SIZE)
+        w, h = self.SIZE
+        sx = None if last is None else float(last["sx"])
+        crashed = bool(last is not None and last.get("collision"))
+        self._draw_text(surface.subsurface((0, 0, w, self.TEXT_HEIGHT)), scenario, sx, crashed, t)
+        geo = self.geometry(scenario)
+        self._draw_overview(surface, geo, scenario, sx, crashed)
+        top = self.TEXT_HEIGHT + self.OVERVIEW_HEIGHT
+        self._draw_closeup(surface.subsurface((0, top, w, h - top)), geo, scenario, sx, crashed)
+        pygame.draw.line(surface, (255, 255, 255), (0, top), (w, top), 2)
+        return np.moveaxis(pygame.surfarray.array3d(surface), 0, 1).copy()
+
+    def _draw_text(self, surf, scenario, sx: float | None, crashed: bool, t) -> None:
+        from lc_env.constants import G
+
+        surf.fill(self.TEXT_BG)
+        font = _font(22)
+        white, warn, bad = (235, 235, 235), (255, 190, 60), (255, 90, 90)
+        line1 = (
+            f"V_s {mps_to_kmh(scenario.speed):.1f} km/h    feasible S_x "
+            f"{scenario.sx_min:.1f}-{scenario.sx_max:.1f} m    "
+            f"limit {self.a_lim:.2f} m/s² ({self.a_lim / G:.2f} g)"
+        )
+        surf.blit(font.render(line1, True, white), (10, 8))
+        x = 10
+        if sx is None:
+            parts = [("decision: choose S_x in the feasible range", white)]
+        else:
+            duration, peak, _ = lane_change_figures_one(sx, scenario.speed, scenario.lane_width)
+            met = bool(within_limit(peak, self.a_lim))
+            parts = [
+                (f"S_x {sx:.1f} m   T {duration:.2f} s   ", white),
+                (f"peak |a_y| {peak:.2f} m/s² ", white),
+                ("(limit met)   " if met else "(limit EXCEEDED)   ", white if met else warn),
+                ("collision: YES" if crashed else "collision: no", bad if crashed else white),
+            ]
+            if t is not None:
+                parts.append((f"   t = {t:.1f} s", white))
+        for text, color in parts:
+            img = font.render(text, True, color)
+            surf.blit(img, (x, 36))
+            x += img.get_width()
+
+    def _vehicle_color(self, vehicle, ego, crashed: bool) -> tuple[int, int, int]:
+        if vehicle is ego:
+            return self.CRASH_COLOR if crashed or vehicle.crashed else self.EGO_COLOR
+        return self.CRASH_COLOR if vehicle.crashed else self.OTHER_COLOR
+
+    def _draw_overview(self, surface, geo: OverviewGeometry, scenario, sx, crashed) -> None:
+        import pygame
+
+        w = self.SIZE[0]
+        band = pygame.Rect(0, geo.top, w, geo.height)
+        surface.fill(self.VERGE, band)
+        surface.set_clip(band)  # lanes beyond the two shown are cut at the band's edges
+        scene = scenario.scene
+        x_end = geo.x_start + w / geo.x_scale
+        borders: list[float] = []
+        for lane in scene.road.network.lanes_list():
+            yc, half = float(lane.start[1]), 0.5 * float(lane.width_at(0.0))
+            top, bottom = geo.row(yc - half), geo.row(yc + half)
+            if bottom < geo.top or top > geo.top + geo.height:
+                continue
+            surface.fill(self.ASPHALT, pygame.Rect(0, round(top), w, round(bottom - top)))
+            borders += [yc - half, yc + half]
+        edges = (min(borders), max(borders)) if borders else ()
+        for yb in sorted(set(round(b, 6) for b in borders)):
+            r = round(geo.row(yb))
+            if yb in edges:
+                pygame.draw.line(surface, (255, 255, 255), (0, r), (w, r), 2)
+            else:  # dashes 3 m long every 9 m, fixed to the road so they do not move with the view
+                start = math.floor(geo.x_start / 9.0) * 9.0
+                for xd in np.arange(start, x_end, 9.0):
+                    c0, c1 = geo.column(xd), geo.column(xd + 3.0)
+                    pygame.draw.line(surface, (255, 255, 255), (c0, r), (c1, r), 2)
+        x0, y0 = scene.start_position
+        y_target = float(y0) + scenario.direction * scenario.lane_width
+        half = 0.5 * scenario.lane_width
+        # Feasible range of end points on the target lane: shaded, with its two ends marked.
+        c_lo, c_hi = geo.column(x0 + scenario.sx_min), geo.column(x0 + scenario.sx_max)
+        r_top, r_bot = geo.row(y_target - half), geo.row(y_target + half)
+        shade = pygame.Surface((max(1, round(c_hi - c_lo)), round(r_bot - r_top)), pygame.SRCALPHA)
+        shade.fill((*self.RANGE_COLOR, 70))
+        surface.blit(shade, (round(c_lo), round(r_top)))
+        for c in (c_lo, c_hi):
+            pygame.draw.line(surface, self.RANGE_COLOR, (c, r_top), (c, r_bot), 3)
+        if sx is not None:
+            pts = [geo.pixel(px, py) for px, py in self.path_points(scenario, sx)]
+            pygame.draw.lines(surface, self.PATH_COLOR, False, pts, 2)
+        for v in scene.road.vehicles:
+            corners = _rectangle(v.position, v.heading, v.LENGTH, v.WIDTH)
+            poly = [geo.pixel(cx, cy) for cx, cy in corners]
+            pygame.draw.polygon(surface, self._vehicle_color(v, scene.ego, crashed), poly)
+            pygame.draw.polygon(surface, (30, 30, 30), poly, 1)
+        surface.set_clip(None)
+        small = _font(18)
+        for d in range(0, int(self.AHEAD_M) + 1, 50):
+            c = geo.column(x0 + d)
+            bottom = geo.top + geo.height
+            pygame.draw.line(surface, (40, 40, 40), (c, bottom - 8), (c, bottom - 1), 1)
+            surface.blit(small.render(f"{d} m", True, (40, 40, 40)), (c + 3, bottom - 16))
+        ratio = geo.y_scale / geo.x_scale
+        label = small.render(f"overview, lateral scale x{ratio:.0f}", True, (40, 40, 40))
+        surface.blit(label, (w - label.get_width() - 6, geo.top + 3))
+
+    def _draw_closeup(self, surf, geo: OverviewGeometry, scenario, sx, crashed) -> None:
         import pygame
         from highway_env.road.graphics import RoadGraphics, WorldSurface
 
         scene = scenario.scene
-        surface = WorldSurface(self.size_px, 0, pygame.Surface(self.size_px))
-        surface.scaling = self.scaling
-        surface.centering_position = [0.1, 0.5]
+        size = surf.get_size()
+        world = WorldSurface(size, 0, pygame.Surface(size))
+        world.scaling = self.CLOSEUP_SCALING
+        world.centering_position = [0.3, 0.5]
+        world.move_display_window_to(np.array([scene.ego.position[0], geo.y_mid]))
+        RoadGraphics.display(scene.road, world)
         x0, y0 = scene.start_position
-        surface.move_display_window_to(
-            np.array([x0, y0 + 0.5 * scenario.direction * scenario.lane_width])
-        )
-        RoadGraphics.display(scene.road, surface)
-        if last is not None:
-            sx = last["sx"]
-            x = np.linspace(0.0, sx, 60)
-            y = scenario.direction * lateral_offset(x, sx, scenario.lane_width)
-            pts = [surface.pos2pix(x0 + xi, y0 + yi) for xi, yi in zip(x, y)]
-            pts.append(surface.pos2pix(x0 + sx + 30.0, y0 + y[-1]))
-            pygame.draw.lines(surface, self.PATH_COLOR, False, pts, 2)
-        RoadGraphics.display_traffic(scene.road, surface, offscreen=True)
-        frame = np.moveaxis(pygame.surfarray.array3d(surface), 0, 1).copy()
-        if self.mode == "human":
-            if self._screen is None:
-                pygame.display.init()
-                pygame.display.set_caption("LaneChange-v0")
-                self._screen = pygame.display.set_mode(self.size_px)
-            for event in pygame.event.get():
-                if event.type == pygame.QUIT:
-                    self.close()
-                    return None
-            self._screen.blit(surface, (0, 0))
-            pygame.display.flip()
-            return None
-        return frame
+        y_target = float(y0) + scenario.direction * scenario.lane_width
+        half = 0.5 * scenario.lane_width
+        for end in (scenario.sx_min, scenario.sx_max):
+            a = world.pos2pix(x0 + end, y_target - half)
+            b = world.pos2pix(x0 + end, y_target + half)
+            pygame.draw.line(world, self.RANGE_COLOR, a, b, 3)
+        if sx is not None:
+            pts = [world.pos2pix(px, py) for px, py in self.path_points(scenario, sx)]
+            pygame.draw.lines(world, self.PATH_COLOR, False, pts, 2)
+        ego = scene.ego
+        # highway-env colours a vehicle by its ``color`` first; show the ego's crash in red.
+        color = getattr(ego, "color", None)
+        ego.color = self._vehicle_color(ego, ego, crashed)
+        try:
+            RoadGraphics.display_traffic(scene.road, world, offscreen=True)
+        finally:
+            ego.color = color
+        surf.blit(world, (0, 0))
+        label = _font(18).render("close-up, true scale", True, (235, 235, 235))
+        surf.blit(label, (size[0] - label.get_width() - 6, 4))
 
     def close(self) -> None:
         if self._screen is not None:
@@ -150,3 +397,14 @@ class HighwayRenderer:
 
             pygame.display.quit()
             self._screen = None
+
+
+def _rectangle(position, heading: float, length: float, width: float) -> list[tuple[float, float]]:
+    """Corners (road frame, m) of a vehicle's footprint centred at ``position``."""
+    c, s = math.cos(heading), math.sin(heading)
+    px, py = float(position[0]), float(position[1])
+    out = []
+    for dx, dy in ((0.5, 0.5), (0.5, -0.5), (-0.5, -0.5), (-0.5, 0.5)):
+        lx, ly = dx * length, dy * width
+        out.append((px + lx * c - ly * s, py + lx * s + ly * c))
+    return out

@@ -16,7 +16,7 @@ SCRIPTS = sorted(p.stem for p in RESEARCH.glob("*.py"))
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 11
+    assert len(SCRIPTS) == 12
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -135,3 +135,24 @@ def test_sb3_defaults(tmp_path, capsys):
     assert code == (0 if rows[0]["met"] else 1)
     assert rows[0]["algo"] == "td3" and rows[0]["steps"] == 200 and rows[0]["n"] == 30
     assert "| TD3 | 200 |" in capsys.readouterr().out
+
+
+def test_sb3_defaults_learning_curve(tmp_path):
+    out = tmp_path / "c.json"
+    argv = ["--algos", "ppo", "--steps", "128", "--curve", "64", "--yardstick", "20"]
+    load_script("sb3_defaults").main([*argv, "--json", str(out)])
+    row = json.loads(out.read_text())["rows"][0]
+    assert [p["steps"] for p in row["curve"]] == [64, 128]
+    assert all(p["action_std"] > 0 for p in row["curve"])  # PPO's Gaussian
+    assert row["curve"][-1]["mean_abs_sx_error"] == row["mean_abs_sx_error"]
+
+
+def test_vector_env_speed(tmp_path, capsys):
+    out = tmp_path / "v.json"
+    argv = ["--num-envs", "8", "32", "--steps", "3", "--single", "50", "--repeat", "1"]
+    assert load_script("vector_env_speed").main([*argv, "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert [r["num_envs"] for r in doc["rows"]] == [8, 32, 32]
+    assert doc["target_met"] is None  # N = 4,096 was not measured
+    assert all(r["eps_per_s"] > 0 for r in doc["rows"])
+    assert "sb3-native" in capsys.readouterr().out

@@ -1,14 +1,19 @@
 """SB3 PPO, SAC and TD3 with SB3's default hyperparameters on the scaled observation (issue 13).
 
     .venv/bin/python benchmarks/research/sb3_defaults.py --json benchmarks/results/sb3_defaults.json
+    .venv/bin/python benchmarks/research/sb3_defaults.py --algos ppo --steps 40000 --curve 10000
     .venv/bin/python benchmarks/research/sb3_defaults.py --algos ppo --steps 2000 --yardstick 200
 
 Each algorithm is SB3's own class with nothing but ``"MlpPolicy"``, a seed and ``device="cpu"``
 (every other setting SB3's default), trained on one ``LaneChange-v0`` (synthetic traffic, the
 comfort profile, ``observation="scaled"``) for its number of steps (issue 13: PPO 20,000, SAC and
 TD3 10,000), then scored on the shared yardstick (:mod:`planner.evaluation.yardstick`, 2,000
-fresh scenarios, deterministic actions). The target is a mean |S_x − S_x*| ≤ 5 m. One torch
-thread, set here, so that runs on a 2-core machine do not fight over cores.
+fresh scenarios, deterministic actions). The target is a mean |S_x − S_x*| ≤ 5 m. ``--curve K``
+also scores the agent every K steps (training continues with ``learn(K,
+reset_num_timesteps=False)``, which collects the same rollouts as one call when K is a multiple
+of the rollout length, else up to one rollout more per chunk), with the policy's action standard
+deviation where it has one. One torch thread, set here, so that runs on a 2-core machine do not
+fight over cores.
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ class Args:
     )
     yardstick: int = arg(2000, "yardstick scenarios")
     seed: int = arg(0, "seed of the networks and the environment")
+    curve: int | None = arg(None, "also score the agent every this many steps")
     json: str | None = arg(None, "write every number to this JSON file")
 
     def __post_init__(self) -> None:
@@ -47,10 +53,18 @@ class Args:
         if self.steps is not None:
             require_int("steps", self.steps, minimum=1)
         require_int("yardstick", self.yardstick, minimum=1)
+        if self.curve is not None:
+            require_int("curve", self.curve, minimum=1)
         require_int("seed", self.seed, minimum=0)
 
 
-def run(algo: str, steps: int, seed: int, yardstick: int) -> dict:
+def _action_std(model) -> float | None:
+    """Mean standard deviation of a Gaussian policy's actions (PPO), else None."""
+    log_std = getattr(model.policy, "log_std", None)
+    return None if log_std is None else float(log_std.detach().exp().mean())
+
+
+def run(algo: str, steps: int, seed: int, yardstick: int, curve: int | None = None) -> dict:
     """Train one default-settings agent and score it; a dict of the measured numbers."""
     import gymnasium as gym
     import torch
@@ -64,18 +78,33 @@ def run(algo: str, steps: int, seed: int, yardstick: int) -> dict:
         "lc_env:LaneChange-v0", traffic="synthetic", profile="comfort", observation="scaled"
     )
     model = algorithm_class(algo)("MlpPolicy", env, seed=seed, device="cpu")
-    start = time.perf_counter()
-    model.learn(steps)
-    seconds = time.perf_counter() - start
-    # The yardstick feeds SI observations; the agent's predict converts them to the scaled ones.
-    metrics = yardstick_metrics(model, "comfort", yardstick_scenarios(yardstick))
+    X = yardstick_scenarios(yardstick)
+    points = []
+    seconds = 0.0
+    done = 0
+    while done < steps:
+        chunk = min(curve or steps, steps - done)
+        start = time.perf_counter()
+        model.learn(chunk, reset_num_timesteps=done == 0)
+        seconds += time.perf_counter() - start
+        done += chunk
+        if curve:
+            # The yardstick feeds SI observations; the agent's predict converts them.
+            err = yardstick_metrics(model, "comfort", X)["mean_abs_sx_error"]
+            points.append(
+                {"steps": done, "mean_abs_sx_error": err, "action_std": _action_std(model)}
+            )
+            print(f"{algo} {done:,} steps: mean |S_x - S_x*| {err:.2f} m", flush=True)
+    metrics = yardstick_metrics(model, "comfort", X)
     return {"algo": algo, "steps": steps, "train_s": seconds, **metrics,
-            "met": bool(metrics["mean_abs_sx_error"] <= TARGET_M)}  # fmt: skip
+            "met": bool(metrics["mean_abs_sx_error"] <= TARGET_M), "curve": points}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse(Args, argv, __doc__.split("\n\n")[0])
-    rows = [run(a, args.steps or STEPS[a], args.seed, args.yardstick) for a in args.algos]
+    rows = [
+        run(a, args.steps or STEPS[a], args.seed, args.yardstick, args.curve) for a in args.algos
+    ]
     print(
         "| algorithm | steps | training (s) | mean \\|S_x − S_x*\\| (m) | mean reward (oracle) | ≤ 5 m |"
     )

@@ -42,6 +42,7 @@ x-aligned road (lane coordinates, closest lane and neighbour search without nump
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -517,13 +518,18 @@ def _clearance_from_tracks(ego, others, cfg: GapAcceptanceConfig) -> tuple[float
 
 
 def simulate_lane_change(
-    scenario: Scenario, sx: float, config: GapAcceptanceConfig | None = None
+    scenario: Scenario,
+    sx: float,
+    config: GapAcceptanceConfig | None = None,
+    on_step: Callable[[float, bool], None] | None = None,
 ) -> dict:
     """Closed-loop check of a lane change of length ``sx`` (m) in a highway scenario.
 
     The ego follows the planned cubic (constant longitudinal speed V_s) while highway-env steps
     the surrounding IDM/MOBIL vehicles, which react to it, for T + ``post_horizon`` seconds.
     Mutates the scene (it ends at the final state; a scene is simulated at most once).
+    ``on_step(t, crashed)`` is called at the decision (t = 0) and after every simulation step
+    (t in s, crashed: the ego has collided), with the scene at that moment (rendering uses it).
 
     Returns:
         ``{"collision": bool, "min_gap": m, "min_ttc": s}`` — collision from highway-env's
@@ -555,11 +561,15 @@ def simulate_lane_change(
             tracks[k, j] = (o.position[0], o.position[1], o.heading, o.speed * math.cos(o.heading))
 
     record(0)
+    if on_step is not None:
+        on_step(0.0, False)
     k = 0
     for k in range(1, n + 1):
         road.act()
         road.step(1.0 / f)
         record(k)
+        if on_step is not None:
+            on_step(k / f, bool(ego.crashed))
         if ego.crashed:
             break
     gap, ttc = _clearance_from_tracks(ego_track[: k + 1], tracks[: k + 1], cfg)

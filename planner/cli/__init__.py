@@ -22,6 +22,7 @@ COMMAND_MODULES = (
     "planner.cli.scenarios",
     "planner.cli.personalize",
     "planner.cli.benchmark",
+    "planner.cli.render",
     "planner.cli.perf",
 )
 

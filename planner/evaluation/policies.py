@@ -131,29 +131,29 @@ class PredictPolicy(Policy):
         return Choice(sx, np.full(len(X), ""), np.abs(a) > 1.0)
 
 
-def _import_object(path: str) -> Any:
+def _import_object(path: str, argument: str) -> Any:
     module, _, attr = path.partition(":")
     if not module or not attr:
-        raise ValueError(f"--policies: {path!r} is not a policy name or 'module:attribute'")
+        raise ValueError(f"{argument}: {path!r} is not a policy name or 'module:attribute'")
     try:
         obj = importlib.import_module(module)
     except ImportError as exc:
-        raise ValueError(f"--policies: cannot import {module!r} ({exc})") from None
+        raise ValueError(f"{argument}: cannot import {module!r} ({exc})") from None
     for part in attr.split("."):
         try:
             obj = getattr(obj, part)
         except AttributeError:
-            raise ValueError(f"--policies: {module!r} has no attribute {attr!r}") from None
+            raise ValueError(f"{argument}: {module!r} has no attribute {attr!r}") from None
     # A class or a factory function is called once; an instance is used as it is.
     if isinstance(obj, type) or (not hasattr(obj, "predict") and callable(obj)):
         obj = obj()
     return obj
 
 
-def make_policy(spec: str, lane_width: float) -> Policy:
+def make_policy(spec: str, lane_width: float, argument: str = "--policies") -> Policy:
     """Build the policy named by ``spec`` (see the module notes).
 
-    Raises ``ValueError`` for an unknown name, and ``LookupError`` when a shipped model is not
+    ``argument`` is the option named in error messages. Raises ``ValueError`` for an unknown name, and ``LookupError`` when a shipped model is not
     installed (the study skips optional SB3 agents in that case).
     """
     if spec in ORACLES:
@@ -162,7 +162,7 @@ def make_policy(spec: str, lane_width: float) -> Policy:
     if trivial in TRIVIAL:
         profile = scored if at else TRIVIAL[trivial]
         if profile not in PROFILES:
-            raise ValueError(f"--policies: {spec!r}: profile must be one of {', '.join(PROFILES)}")
+            raise ValueError(f"{argument}: {spec!r}: profile must be one of {', '.join(PROFILES)}")
         return RangeEndPolicy(spec, profile)
     if spec in SHIPPED:
         try:
@@ -177,8 +177,8 @@ def make_policy(spec: str, lane_width: float) -> Policy:
     path, _, profile = spec.partition("@")
     profile = profile or "baseline"
     if profile not in PROFILES:
-        raise ValueError(f"--policies: {spec!r}: profile must be one of {', '.join(PROFILES)}")
-    obj = _import_object(path)
+        raise ValueError(f"{argument}: {spec!r}: profile must be one of {', '.join(PROFILES)}")
+    obj = _import_object(path, argument)
     if hasattr(obj, "plan_details"):
         return PlannerPolicy(spec, obj, profile)
     return PredictPolicy(spec, obj, profile)
