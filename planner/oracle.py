@@ -17,10 +17,12 @@ within the search resolution.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from lc_env.optimum import optimal_sx, optimal_sx_with_feasibility, scenario_arrays, within_limit
-from lc_env.trajectory import DEFAULT_LANE_WIDTH, duration, peak_lateral_accel
+from lc_env.optimum import LIMIT_RTOL, optimal_sx, optimal_sx_with_feasibility, scenario_arrays
+from lc_env.trajectory import DEFAULT_LANE_WIDTH
 from lc_env.validation import require_int, require_positive
 
 __all__ = ["optimal_sx", "optimal_sx_with_feasibility", "exhaustive_search", "MAX_CANDIDATES"]
@@ -30,8 +32,31 @@ MAX_CANDIDATES = 100_000_000
 2.5 µm resolution); more is refused with a ``ValueError`` rather than run for minutes."""
 
 # Candidate evaluations held in memory at once (scenarios × candidates of one block): a few
-# float64 arrays of this many elements, i.e. tens of MB, whatever the range and resolution.
-_BLOCK_ELEMENTS = 1 << 21
+# float64 arrays of this many elements (128 KB each): they stay in cache and below glibc's mmap
+# threshold, so no block pays for fresh pages (measured fastest: 138 ms for 10,000 comfort scenarios
+# at 0.1 m, against 245 ms with 1 << 16).
+_BLOCK_ELEMENTS = 1 << 14
+
+
+def _scalar_case(values: tuple) -> tuple[float, ...] | None:
+    """The five inputs as floats when every one is a finite scalar that passes the checks of
+    :func:`scenario_arrays`, else None (the array path then checks and words any error)."""
+    out = []
+    for x in values:
+        if (
+            type(x) is not float
+            and type(x) is not int
+            and not (isinstance(x, np.generic) and x.ndim == 0)
+        ):
+            return None
+        f = float(x)
+        if not math.isfinite(f):
+            return None
+        out.append(f)
+    v, lo, hi, a, s = out
+    if v > 0 and 0 < lo < hi and a > 0 and s > 0:
+        return v, lo, hi, a, s
+    return None
 
 
 def exhaustive_search(
@@ -48,13 +73,19 @@ def exhaustive_search(
 
     The candidates of each scenario are ``sx_min + k * resolution`` for k = 0, 1, … while below
     ``sx_max``, plus ``sx_max`` itself. Candidates whose peak |a_y| (eq. 8) exceeds ``a_lim`` are
-    excluded; among the rest the one with the shortest duration (eq. 11) is chosen (the first on
-    a tie). If none remain, the one with the lowest peak |a_y| is chosen and the scenario is
-    flagged infeasible.
+    excluded; among the rest the one with the shortest duration (eq. 11) is chosen. If none
+    remain, the one with the lowest peak |a_y| is chosen and the scenario is flagged infeasible.
 
-    The result is at most ``resolution`` above the closed form of :func:`optimal_sx`. Memory is
-    bounded whatever the range: scenarios are taken ``chunk_size`` at a time and their candidates
-    in blocks. A scenario with more than :data:`MAX_CANDIDATES` candidates is refused.
+    This is the paper's "computationally expensive" way, implemented as efficiently as it
+    honestly can be, so that the planner's speed is measured against the best of it
+    (``lc-planner perf``). Under constant speed the duration S_x / V_s grows and the peak
+    6 S_y V_s² / S_x² falls along the sorted candidates, so the shortest candidate meeting the
+    limit is the first one that meets it, and the gentlest is ``sx_max``: the search evaluates
+    the peak of every candidate in order, block by block, and stops at the first block where each
+    scenario has found one. The result is at most ``resolution`` above the closed form of
+    :func:`optimal_sx`. One scenario given as scalars takes a path without array set-up. Memory
+    is bounded whatever the range: scenarios are taken ``chunk_size`` at a time and their
+    candidates in blocks. A scenario with more than :data:`MAX_CANDIDATES` candidates is refused.
 
     Args:
         speed, sx_min, sx_max, a_lim, sy: as :func:`optimal_sx_with_feasibility`.
@@ -68,6 +99,12 @@ def exhaustive_search(
         ValueError: for invalid arguments, or more than :data:`MAX_CANDIDATES` candidates in a
             scenario (naming ``sx_min``, ``sx_max`` and ``resolution``).
     """
+    case = _scalar_case((speed, sx_min, sx_max, a_lim, sy))
+    if case is not None and type(resolution) is float and 0.0 < resolution < math.inf:
+        n = math.ceil((case[2] - case[1]) / resolution)
+        if n + 1 <= MAX_CANDIDATES:
+            sx, ok = _search_one(*case, n, resolution)
+            return np.asarray(sx), np.asarray(ok)
     res = float(require_positive("resolution", resolution))
     chunk = require_int("chunk_size", chunk_size, minimum=1)
     v, lo, hi, a, s = scenario_arrays(speed, sx_min, sx_max, a_lim, sy)
@@ -95,37 +132,45 @@ def exhaustive_search(
     return best.reshape(shape), feasible.reshape(shape)
 
 
-def _search_chunk(v, lo, hi, a, s, n_steps, res):
-    """Exhaustive search for one chunk of scenarios (1-D arrays), candidates block by block.
+def _search_one(
+    v: float, lo: float, hi: float, a: float, s: float, n: int, res: float
+) -> tuple[float, bool]:
+    """One scenario: the first of the ``n`` grid candidates meeting the limit, else sx_max."""
+    k6 = 6.0 * s * (v * v)  # peak = k6 / S_x², as peak_lateral_accel computes it
+    thr = a * (1.0 + LIMIT_RTOL)  # within_limit's comparison
+    for k0 in range(0, n, _BLOCK_ELEMENTS):
+        cand = lo + np.arange(k0, min(n, k0 + _BLOCK_ELEMENTS)) * res
+        meets = k6 / (cand * cand) <= thr
+        i = int(meets.argmax())
+        if meets[i]:
+            return float(cand[i]), True
+    return hi, bool(k6 / (hi * hi) <= thr)
 
-    Keeps, per scenario, the best candidate so far of each kind and replaces it only on a strict
-    improvement, so the pick is the first minimum over all candidates, exactly as one argmin over
-    the whole row would give.
-    """
-    rows = np.arange(v.size)
-    n_cols = int(n_steps.max()) + 1
-    block = max(1, _BLOCK_ELEMENTS // v.size)
-    fast_T = np.full(v.size, np.inf)  # shortest duration among candidates meeting the limit
-    fast_sx = np.empty(v.size)
-    gentle_peak = np.full(v.size, np.inf)  # lowest peak among all candidates
-    gentle_sx = np.empty(v.size)
-    any_ok = np.zeros(v.size, dtype=bool)
-    col = (slice(None), None)
-    for k0 in range(0, n_cols, block):
-        k = np.arange(k0, min(k0 + block, n_cols))
-        cand = lo[col] + k[None, :] * res
-        # Past the grid, every slot holds sx_max itself, so each row ends with sx_max.
-        cand = np.where(k[None, :] < n_steps[col], cand, hi[col])
-        peak = peak_lateral_accel(cand, v[col], s[col])
-        meets = within_limit(peak, a[col])
-        T = np.where(meets, duration(cand, v[col], s[col]), np.inf)
-        j = np.argmin(T, axis=1)
-        better = T[rows, j] < fast_T
-        fast_T = np.where(better, T[rows, j], fast_T)
-        fast_sx = np.where(better, cand[rows, j], fast_sx)
-        j = np.argmin(peak, axis=1)
-        better = peak[rows, j] < gentle_peak
-        gentle_peak = np.where(better, peak[rows, j], gentle_peak)
-        gentle_sx = np.where(better, cand[rows, j], gentle_sx)
-        any_ok |= meets.any(axis=1)
-    return np.where(any_ok, fast_sx, gentle_sx), any_ok
+
+def _search_chunk(v, lo, hi, a, s, n_steps, res):
+    """Exhaustive search for one chunk of scenarios (1-D arrays), candidates block by block:
+    per scenario the first grid candidate meeting the limit, else sx_max. A scenario leaves the
+    search once it has found one or run out of grid, and each block spends its memory budget on
+    the scenarios still searching."""
+    k6 = 6.0 * s * (v * v)  # peak = k6 / S_x², as peak_lateral_accel computes it
+    thr = a * (1.0 + LIMIT_RTOL)  # within_limit's comparison
+    best = hi.copy()
+    found = np.zeros(v.size, dtype=bool)
+    active = np.flatnonzero(n_steps > 0)
+    k0 = 0
+    while active.size:
+        block = max(1, _BLOCK_ELEMENTS // active.size)
+        k = np.arange(k0, k0 + block)
+        lo_a, n_a = lo[active], n_steps[active]
+        cand = lo_a[:, None] + k[None, :] * res
+        meets = (k6[active, None] / (cand * cand) <= thr[active, None]) & (
+            k[None, :] < n_a[:, None]
+        )
+        j = meets.argmax(axis=1)
+        rows = np.arange(active.size)
+        hit = meets[rows, j]
+        best[active[hit]] = cand[rows[hit], j[hit]]
+        found[active[hit]] = True
+        k0 += block
+        active = active[~hit & (n_a > k0)]
+    return best, found | (k6 / (hi * hi) <= thr)

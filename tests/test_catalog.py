@@ -54,7 +54,7 @@ def test_shipped_planners_are_policies(name):
     assert isinstance(p, expected)
     sx = p.plan(25.0, 30.0, 200.0)
     assert 30.0 <= sx <= 200.0
-    assert p.plan_batch(np.array([[25.0, 30.0, 200.0]]))[0] == sx
+    assert p.plan_batch(np.array([[25.0, 30.0, 200.0]]))[0] == pytest.approx(sx, abs=1e-3)
 
 
 @pytest.mark.slow

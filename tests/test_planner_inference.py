@@ -28,7 +28,8 @@ def test_output_always_inside_range(which, tiny_stage1, tiny_gated):
     assert np.array_equal(d.clamped, (d.sx_raw < X[:, 1]) | (d.sx_raw > X[:, 2]))
     assert np.array_equal(d.sx, np.clip(d.sx_raw, X[:, 1], X[:, 2]))
     assert np.array_equal(p.plan_batch(X), d.sx)
-    assert p.plan(*X[0]) == pytest.approx(d.sx[0], rel=1e-12)  # BLAS order may differ
+    # plan() takes the float64 scalar path, plan_batch float32 blocks: equal to well under 1 mm.
+    assert p.plan(*X[0]) == pytest.approx(d.sx[0], abs=1e-3)
 
 
 def test_gated_details_are_consistent(tiny_gated, splits):
@@ -36,11 +37,12 @@ def test_gated_details_are_consistent(tiny_gated, splits):
     X = splits("comfort")[1].X
     d = g.plan_details(X)
     prob = g.gate_probability(X)
-    np.testing.assert_array_equal(d.gate_probability, prob)
+    np.testing.assert_allclose(d.gate_probability, prob, rtol=1e-12)  # folded coefficients
     np.testing.assert_array_equal(d.head == "P", prob > g.tau)
     np.testing.assert_array_equal(g.head_used(X), d.head)
     raw_b, raw_p = g.head_predictions(X)
-    np.testing.assert_array_equal(d.sx_raw, np.where(d.head == "P", raw_p, raw_b))
+    # plan_details takes the plan-time path, head_predictions the float64 reference.
+    np.testing.assert_allclose(d.sx_raw, np.where(d.head == "P", raw_p, raw_b), rtol=0, atol=1e-3)
     # The gate sends comfort-like inputs to P more often than baseline-like ones.
     assert prob.mean() > g.gate_probability(splits("baseline")[1].X).mean()
 

@@ -6,13 +6,19 @@ take inputs X = [speed (m/s), sx_min (m), sx_max (m)], return S_x in metres, alw
 [sx_min, sx_max], and offer Stable-Baselines3's ``predict`` for ``LaneChange-v0`` observations,
 mapping S_x onto actions with :func:`lc_env.actions.sx_to_action` (the environment's own map).
 
-The layers are evaluated in float64 from the stored float32 weights, so the numpy path equals
-the torch network (run in float64) to round-off. :func:`load_planner` reads an artifact
-(:mod:`planner.inference.artifact`) and ``planner.save(path)`` writes one.
+Two numpy paths evaluate the network. ``features`` and ``head_predictions`` are the reference:
+float64 from the stored float32 weights, equal to the torch network (run in float64) to
+round-off, and what training and analysis use. ``plan``, ``plan_batch``, ``plan_details`` and
+``predict`` go through the prepared plan-time path of :mod:`planner.inference.compiled`
+(scaler folded into the first layer, float32 products in cache-sized blocks that keep BLAS on one
+thread, a scalar path for one scenario), which agrees with the reference to well under 1e-3 m.
+:func:`load_planner` reads an artifact (:mod:`planner.inference.artifact`) and
+``planner.save(path)`` writes one.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -34,6 +40,7 @@ from planner.inference.artifact import (
     read_planner_artifact,
     write_planner_artifact,
 )
+from planner.inference.compiled import compile_planner
 from planner.inference.gate import LogisticGate
 from planner.inference.heads import P_HEAD_KINDS, SpeedLaw
 from planner.inference.scaling import RobustScaler, YeoJohnson
@@ -174,6 +181,7 @@ class _PlannerBase:
         for arr in self.weights.values():
             if isinstance(arr, np.ndarray):
                 arr.setflags(write=False)
+        object.__setattr__(self, "_net", compile_planner(self))
 
     # -- numpy network -------------------------------------------------------------------
     def features(self, X: Any) -> np.ndarray:
@@ -189,10 +197,23 @@ class _PlannerBase:
 
     def plan_batch(self, X: Any) -> np.ndarray:
         """S_x (m), shape (N,), for X of shape (N, 3) [speed m/s, sx_min m, sx_max m]."""
-        return self.plan_details(X).sx
+        return self._net._clamped(validate_inputs(X))
 
     def plan(self, speed: float, sx_min: float, sx_max: float) -> float:
         """S_x (m) for one scenario: speed m/s, feasible range [sx_min, sx_max] m."""
+        try:
+            v, lo, hi = float(speed), float(sx_min), float(sx_max)
+        except (TypeError, ValueError):
+            v = lo = hi = math.nan  # not a number: the checks below word the error
+        # Scalar fast path for the common, valid case; anything else goes through the named checks.
+        if (
+            np.ndim(speed) == 0
+            and np.ndim(sx_min) == 0
+            and np.ndim(sx_max) == 0
+            and 0.0 < v < math.inf
+            and 0.0 < lo < hi < math.inf
+        ):
+            return self._net.plan_one(v, lo, hi)
         row = []
         for name, value in (("speed", speed), ("sx_min", sx_min), ("sx_max", sx_max)):
             if np.ndim(value) != 0:
@@ -228,7 +249,7 @@ class _PlannerBase:
         """
         single = np.ndim(observation) == 1
         X = validate_inputs(observation_to_si(observation))
-        sx = self.plan_batch(X)
+        sx = self._net._clamped(X)
         action = sx_to_action(sx, X[:, 1], X[:, 2]).astype(np.float32)[:, None]
         return (action[0] if single else action), state
 
@@ -281,7 +302,7 @@ class SingleHeadPlanner(_PlannerBase):
 
     def plan_details(self, X: Any) -> PlanDetails:
         X = validate_inputs(X)
-        raw = self.predict_raw(X)
+        raw = self._net.evaluate(X)[0]
         sx, clamped = _clamp(raw, X)
         return PlanDetails(sx, raw, clamped, np.full(len(sx), "single"), None)
 
@@ -374,8 +395,7 @@ class GatedPlanner(_PlannerBase):
 
     def plan_details(self, X: Any) -> PlanDetails:
         X = validate_inputs(X)
-        raw_b, raw_p = self.head_predictions(X)
-        prob = self.gate.probability_of(X)
+        raw_b, raw_p, prob = self._net.evaluate(X)
         use_p = prob > self.tau
         raw = np.where(use_p, raw_p, raw_b)
         sx, clamped = _clamp(raw, X)

@@ -5,8 +5,11 @@ has a warm-up and repeats and is reported as min / median / max (:mod:`planner.p
 
 | figure | reference (same run) | target |
 |---|---|---|
-| ``plan_batch`` on 10,000 off-grid scenarios | exhaustive search at 0.1 m (numpy), closed form | ≥ 20× faster than exhaustive |
-| single ``plan()`` p50 / p99 | one exhaustive-search call | p50 ≤ 2× the exhaustive call |
+| ``plan_batch`` on 10,000 off-grid scenarios (and with 1 / 2 BLAS threads) | the efficient batched exhaustive search at 0.1 m, the closed form | ≥ 20× faster than the search and ≤ 60× the closed form |
+| single ``plan()`` p50 / p99 | one efficient exhaustive-search call, the closed form | p50 ≤ 3× the search |
+
+The planning figures are measured twice: on a quiet machine and with another CPU-bound process
+running (:func:`busy_core`); the targets hold for both.
 | ``LaneChange-v0`` synthetic episodes/s | — | ≥ 10,000 |
 | highway ``"predict"`` episodes/s | raw ``highway-fast-v0`` resets/s | ≥ 0.75× |
 | highway ``"simulate"`` episodes/s | the same | report |
@@ -19,6 +22,7 @@ has a warm-up and repeats and is reported as min / median / max (:mod:`planner.p
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import platform
@@ -26,13 +30,15 @@ import subprocess
 import sys
 import textwrap
 import time
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from lc_env.constants import REPRESENTATIVE_CASE
+from lc_env.constants import DEFAULT_LANE_WIDTH, REPRESENTATIVE_CASE
+from lc_env.optimum import optimal_sx_one
 from lc_env.validation import require_int
 from planner.catalog import load_pretrained
 from planner.datasets import off_grid_scenarios
@@ -91,13 +97,38 @@ def _timing_row(t: Timing) -> dict[str, float]:
     return {**t.as_dict(), **{f"rate_{k}": v for k, v in t.rates().items()}}
 
 
-def measure_planning(args: PerfArgs) -> dict[str, Any]:
-    """``plan_batch`` vs exhaustive search and closed form; single ``plan()`` vs one search."""
-    model = load_pretrained(args.model)
-    a_lim = float(model.metadata.get("a_lim") or 0.03 * 9.81)
-    X = off_grid_scenarios(args.scenarios, args.seed)
+@contextlib.contextmanager
+def busy_core() -> Iterator[None]:
+    """Another CPU-bound process (a Python busy loop) running while the block executes: the
+    "busy machine" condition of the planning figures."""
+    proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.2)  # let it start spinning
+        yield
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def _percentiles_us(ns: np.ndarray) -> dict[str, float]:
+    return {
+        "p50": float(np.percentile(ns, 50)) / 1e3,
+        "p99": float(np.percentile(ns, 99)) / 1e3,
+        "min": float(ns.min()) / 1e3,
+        "max": float(ns.max()) / 1e3,
+    }
+
+
+def _planning_pass(model: Any, X: np.ndarray, a_lim: float, args: PerfArgs) -> dict[str, Any]:
+    """One pass of the planning figures on the scenarios X (N, 3), under the current load."""
+    from threadpoolctl import threadpool_limits
+
     v, lo, hi = X[:, 0], X[:, 1], X[:, 2]
     t_plan = measure(lambda _: model.plan_batch(X), 1, args.repeat)
+    by_threads = {}
+    for n in (1, 2):
+        with threadpool_limits(n, user_api="blas"):
+            by_threads[str(n)] = _timing_row(measure(lambda _: model.plan_batch(X), 1, args.repeat))
     t_exh = measure(lambda _: exhaustive_search(v, lo, hi, a_lim, resolution=0.1), 1, args.repeat)
     t_closed = measure(lambda _: optimal_sx(v, lo, hi, a_lim), 1, args.repeat)
 
@@ -111,31 +142,39 @@ def measure_planning(args: PerfArgs) -> dict[str, Any]:
     def one_search() -> None:
         exhaustive_search(*rows[next(cursor) % len(rows)], a_lim, resolution=0.1)
 
-    plan_ns = np.array(per_call_ns(one_plan, args.single_calls, warmup=100))
-    search_ns = np.array(per_call_ns(one_search, args.single_calls, warmup=100))
-    pct = lambda a, q: float(np.percentile(a, q)) / 1e3  # noqa: E731  (µs)
+    def one_closed() -> None:
+        optimal_sx_one(*rows[next(cursor) % len(rows)], a_lim, DEFAULT_LANE_WIDTH)
+
+    plan_us = _percentiles_us(np.array(per_call_ns(one_plan, args.single_calls, warmup=100)))
+    search_us = _percentiles_us(np.array(per_call_ns(one_search, args.single_calls, warmup=100)))
+    closed_us = _percentiles_us(np.array(per_call_ns(one_closed, args.single_calls, warmup=100)))
     return {
-        "model": args.model,
-        "scenarios": int(len(X)),
         "plan_batch": _timing_row(t_plan),
+        "plan_batch_blas_threads": by_threads,
         "exhaustive_search": _timing_row(t_exh),
         "closed_form": _timing_row(t_closed),
         "speedup_vs_exhaustive": t_exh.median / t_plan.median,
         "slowdown_vs_closed_form": t_plan.median / t_closed.median,
-        "plan_single_us": {
-            "p50": pct(plan_ns, 50),
-            "p99": pct(plan_ns, 99),
-            "min": pct(plan_ns, 0),
-            "max": pct(plan_ns, 100),
-        },  # fmt: skip
-        "exhaustive_single_us": {
-            "p50": pct(search_ns, 50),
-            "p99": pct(search_ns, 99),
-            "min": pct(search_ns, 0),
-            "max": pct(search_ns, 100),
-        },  # fmt: skip
-        "single_p50_ratio": pct(plan_ns, 50) / pct(search_ns, 50),
+        "plan_single_us": plan_us,
+        "exhaustive_single_us": search_us,
+        "closed_form_single_us": closed_us,
+        "single_p50_ratio": plan_us["p50"] / search_us["p50"],
+        "single_over_closed_form": plan_us["p50"] / closed_us["p50"],
     }
+
+
+def measure_planning(args: PerfArgs) -> dict[str, Any]:
+    """``plan_batch`` vs the efficient batched exhaustive search and the closed form (with 1 and
+    2 BLAS threads), single ``plan()`` vs one efficient search and the closed form; on a quiet
+    machine and with another CPU-bound process running (:func:`busy_core`)."""
+    model = load_pretrained(args.model)
+    a_lim = float(model.metadata.get("a_lim") or 0.03 * 9.81)
+    X = off_grid_scenarios(args.scenarios, args.seed)
+    out: dict[str, Any] = {"model": args.model, "scenarios": int(len(X)), "a_lim": a_lim}
+    out["quiet"] = _planning_pass(model, X, a_lim, args)
+    with busy_core():
+        out["busy"] = _planning_pass(model, X, a_lim, args)
+    return out
 
 
 def measure_env(args: PerfArgs) -> dict[str, Any]:

@@ -23,13 +23,22 @@ def table(r: dict[str, Any]) -> str:
     ok = lambda cond: "met" if cond else "**missed**"  # noqa: E731
     rows = [
         ("figure", "measured: median [min–max]", "reference in the same run", "target"),
-        (f"`plan_batch`, {pl['scenarios']:,} off-grid scenarios", ms(pl["plan_batch"]),
-         f"exhaustive 0.1 m: {ms(pl['exhaustive_search'])} → **{pl['speedup_vs_exhaustive']:.0f}×** "
-         f"faster; closed form: {ms(pl['closed_form'])} ({pl['slowdown_vs_closed_form']:.1f}× slower)",
-         f"≥ 20×: {ok(pl['speedup_vs_exhaustive'] >= 20)}"),
-        ("single `plan()`", f"p50 {pl['plan_single_us']['p50']:.1f} µs, p99 {pl['plan_single_us']['p99']:.1f} µs",
-         f"one exhaustive call: p50 {pl['exhaustive_single_us']['p50']:.1f} µs → ratio "
-         f"{pl['single_p50_ratio']:.2f}", f"p50 ≤ 2×: {ok(pl['single_p50_ratio'] <= 2)}"),
+    ]  # fmt: skip
+    for cond, label in (("quiet", "quiet"), ("busy", "other core busy")):
+        q = pl[cond]
+        threads = q["plan_batch_blas_threads"]
+        rows += [
+            (f"`plan_batch`, {pl['scenarios']:,} off-grid scenarios ({label})", ms(q["plan_batch"]),
+             f"efficient exhaustive 0.1 m: {ms(q['exhaustive_search'])} → **{q['speedup_vs_exhaustive']:.0f}×** "
+             f"faster; closed form: {ms(q['closed_form'])} → {q['slowdown_vs_closed_form']:.0f}× slower; "
+             f"with 1 / 2 BLAS threads: {threads['1']['median_s'] * 1e3:.2f} / {threads['2']['median_s'] * 1e3:.2f} ms",
+             f"≥ 20× and ≤ 60×: {ok(q['speedup_vs_exhaustive'] >= 20 and q['slowdown_vs_closed_form'] <= 60)}"),
+            (f"single `plan()` ({label})", f"p50 {q['plan_single_us']['p50']:.1f} µs, p99 {q['plan_single_us']['p99']:.1f} µs",
+             f"one efficient exhaustive call: p50 {q['exhaustive_single_us']['p50']:.1f} µs → ratio "
+             f"{q['single_p50_ratio']:.2f}; closed form p50 {q['closed_form_single_us']['p50']:.2f} µs",
+             f"p50 ≤ 3×: {ok(q['single_p50_ratio'] <= 3)}"),
+        ]  # fmt: skip
+    rows += [
         ("`LaneChange-v0` synthetic, episodes/s", rate(env["synthetic"]), "—",
          f"≥ 10,000: {ok(env['synthetic']['rate_median'] >= 10_000)}"),
         ("`LaneChange-v0` highway `predict`, episodes/s", rate(env["highway_predict"]),

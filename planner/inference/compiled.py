@@ -1,0 +1,413 @@
+"""The planners' plan-time path, prepared once per planner so that a call does no avoidable work.
+
+:class:`GatedPlanner` and :class:`SingleHeadPlanner` (:mod:`planner.inference.planners`) plan
+through a :class:`CompiledNetwork` built on first use. What it prepares once:
+
+- the robust scaler of eq. (13) folded into the first layer,
+  W₁ x̃ + b₁ = (W₁ / s) x + (b₁ − (W₁ / s) c), and likewise into the x̃ columns of a residual
+  P head, so raw SI inputs go straight into the first matrix product;
+- every weight matrix transposed and contiguous with the bias as an extra row (each block carries
+  a column of ones, so a layer is one matrix product and one ReLU, no separate bias pass); for
+  batches the two wide backbone layers in :data:`BATCH_DTYPE` (float32) and the last backbone
+  layer and the heads in float64, for single scenarios everything in float64. The float64 end
+  matters: a P domain's Yeo–Johnson transform can have a scale of ~10⁴, so near short S_x a
+  float32 rounding of h_K moved S_x by up to 1.02 mm (100,000 off-grid inputs, seed 7), against
+  0.30 mm with the last layer in float64. A linear P head is stacked with the B head into one
+  matrix;
+- the gate's standardisation folded into its coefficients (float64: it chooses the head, and a
+  flipped choice would move S_x by metres); for the paper's u = [V_s, width] (eq. 20) the logit
+  is then a linear function of X.
+
+Per call:
+
+- batches run in blocks of :data:`BLOCK_ROWS` rows, which stay in cache, with BLAS limited to
+  one thread for the call (threadpoolctl, imported on the first batch larger than a block): a
+  product this small gains nothing from a second thread, and when another process keeps the
+  other core busy two BLAS threads fight over it (measured here: plan_batch 3–4× slower). The
+  element-wise steps (Yeo–Johnson inverse, gate, clamp) run in float64 over the whole batch.
+- a single scenario (``plan``) takes a float64 path on 1-D arrays with the gate and the
+  Yeo–Johnson inverse in plain floats, after scalar validation.
+
+Outputs equal the float64 reference path (``features`` / ``head_predictions``, which mirror the
+torch network) to well under 1e-3 m (a test checks 100,000 off-grid inputs for every shipped
+planner).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["BATCH_DTYPE", "BLOCK_ROWS", "CompiledNetwork", "compile_planner"]
+
+BATCH_DTYPE = np.float32
+"""Dtype of the batched matrix products (float32: within 1e-3 m of float64, and faster)."""
+
+BLOCK_ROWS = 384
+"""Scenarios per block of a batch (measured fastest on the 2-core build machine, with and without
+a busy second core; docs/performance.md)."""
+
+_EPS = np.spacing(1.0)
+
+
+@dataclass(frozen=True, eq=False)
+class _YJ:
+    """A Yeo–Johnson transform's parameters as plain floats (see :class:`YeoJohnson`)."""
+
+    lam: float
+    mean: float
+    scale: float
+
+    def inverse(self, z: np.ndarray) -> np.ndarray:
+        """:meth:`YeoJohnson.inverse_transform` on a float64 array (same operations)."""
+        raw = z * self.scale + self.mean
+        lam = self.lam
+        if lam < 0:
+            raw = np.minimum(raw, (1.0 - 1e-12) * (-1.0 / lam))
+        if lam > 2:
+            raw = np.maximum(raw, (1.0 - 1e-12) * (1.0 / (2.0 - lam)))
+        if abs(lam) < _EPS or abs(lam - 2.0) <= _EPS:
+            from planner.inference.scaling import _yj_inverse
+
+            return _yj_inverse(raw, lam)
+        # The positive branch for every value at once, then the (usually few) negative ones:
+        # cheaper than _yj_inverse's two masked passes, with the same operations per value.
+        out = np.power(np.maximum(raw, 0.0) * lam + 1.0, 1.0 / lam) - 1.0
+        neg = raw < 0.0
+        if neg.any():
+            out[neg] = 1.0 - np.power(-(2.0 - lam) * raw[neg] + 1.0, 1.0 / (2.0 - lam))
+        return out
+
+    def inverse_one(self, z: float) -> float:
+        raw = z * self.scale + self.mean
+        lam = self.lam
+        if lam < 0:
+            raw = min(raw, (1.0 - 1e-12) * (-1.0 / lam))
+        if lam > 2:
+            raw = max(raw, (1.0 - 1e-12) * (1.0 / (2.0 - lam)))
+        if raw >= 0.0:
+            if abs(lam) < _EPS:
+                return math.exp(raw) - 1.0
+            return (raw * lam + 1.0) ** (1.0 / lam) - 1.0
+        if abs(lam - 2.0) > _EPS:
+            return 1.0 - (-(2.0 - lam) * raw + 1.0) ** (1.0 / (2.0 - lam))
+        return 1.0 - math.exp(-raw)
+
+    def forward(self, y: np.ndarray) -> np.ndarray:
+        from planner.inference.scaling import yeo_johnson_forward
+
+        return (yeo_johnson_forward(y, self.lam) - self.mean) / self.scale
+
+
+def _yj(t: Any) -> _YJ | None:
+    return None if t is None else _YJ(t.lambda_, t.mean_, t.scale_)
+
+
+def _sigmoid(logit: np.ndarray) -> np.ndarray:
+    e = np.exp(-np.abs(logit))
+    return np.where(logit >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
+
+
+def _sigmoid_one(logit: float) -> float:
+    e = math.exp(-abs(logit))
+    return 1.0 / (1.0 + e) if logit >= 0 else e / (1.0 + e)
+
+
+def _fold_scaler(W: np.ndarray, b: np.ndarray, center: np.ndarray, scale: np.ndarray):
+    """(W', b') with W' x + b' = W (x − center) / scale + b, in float64."""
+    Wf = W / scale[None, :]
+    return Wf, b - Wf @ center
+
+
+def _augmented(W: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """[W | b], shape (out, in + 1): a layer applied to columns that end in a 1."""
+    return np.hstack([W, b[:, None]])
+
+
+@dataclass(frozen=True, eq=False)
+class _Layers:
+    """A chain of linear layers (ReLU after each but the last): ``batch`` holds the augmented
+    matrices [W | b] (:func:`_augmented`) in :data:`BATCH_DTYPE` (the last one in float64 when
+    asked), ``single`` float64 (Wᵀ, b) pairs."""
+
+    batch: tuple[np.ndarray, ...]
+    single: tuple[tuple[np.ndarray, np.ndarray], ...]
+
+    @classmethod
+    def of(cls, layers: list[tuple[np.ndarray, np.ndarray]], float64_last: bool = False) -> _Layers:
+        single = tuple((np.ascontiguousarray(W.T), b.copy()) for W, b in layers)
+        batch = [_augmented(W, b).astype(BATCH_DTYPE) for W, b in layers]
+        if float64_last:
+            batch[-1] = _augmented(*layers[-1])
+        return cls(tuple(batch), single)
+
+
+def _run_single(layers, h: np.ndarray, relu_last: bool) -> np.ndarray:
+    last = len(layers) - 1
+    for i, (W, b) in enumerate(layers):
+        h = h @ W
+        h += b
+        if relu_last or i < last:
+            np.maximum(h, 0.0, out=h)
+    return h
+
+
+def _run_columns(mats: tuple[np.ndarray, ...], h: np.ndarray, bufs: list[tuple]) -> np.ndarray:
+    """ReLU layers on a block ``h`` (in + 1, m) of columns whose last row is 1.
+
+    Activations are kept features × rows so that each layer's output, written into a buffer
+    whose last row is 1, is one contiguous slab (rows × features would need a strided write, 3×
+    slower here). The ReLU takes an array of zeros, not the scalar 0: numpy's ``maximum`` against
+    a broadcast scalar runs about 4× slower per element (measured, numpy 2.4)."""
+    m = h.shape[1]
+    for M, (buf, zeros) in zip(mats, bufs):
+        width = M.shape[0]
+        np.maximum(M @ h, zeros[:, :m], out=buf[:width, :m])
+        h = buf[: width + 1, :m]
+    return h
+
+
+def _buffers(mats: tuple[np.ndarray, ...], columns: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(output buffer of ones (width + 1, columns), zeros (width, columns)) per layer, for
+    :func:`_run_columns`."""
+    return [
+        (
+            np.ones((M.shape[0] + 1, columns), dtype=M.dtype),
+            np.zeros((M.shape[0], columns), M.dtype),
+        )
+        for M in mats
+    ]
+
+
+_BLAS = None  # threadpoolctl's controller of the loaded BLAS, made on first use (False: none)
+
+
+@contextlib.contextmanager
+def _one_blas_thread(active: bool) -> Iterator[None]:
+    """BLAS limited to one thread inside the block when ``active`` (and threadpoolctl is there)."""
+    global _BLAS
+    if active and _BLAS is None:
+        try:
+            from threadpoolctl import ThreadpoolController
+
+            _BLAS = ThreadpoolController().select(user_api="blas") or False
+        except Exception:  # threadpoolctl missing or unable to inspect this process: no limit
+            _BLAS = False
+    if not active or not _BLAS:
+        yield
+        return
+    with _BLAS.limit(limits=1):
+        yield
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledNetwork:
+    """The prepared plan-time evaluation of one planner (module notes). Built by
+    :func:`compile_planner`; inputs are validated float64 X of shape (N, 3) [V_s m/s,
+    S_x,min m, S_x,max m] or three floats."""
+
+    backbone: _Layers  # the last layer in float64 (module notes)
+    heads: _Layers  # the last linear layer on h_K: B, or [B | linear P]; float64
+    p_kind: str  # "", "linear", "hidden", "residual" or "physics"
+    p_layers: _Layers | None  # hidden P head (on h_K), or residual P head after its first layer
+    p_first: np.ndarray | None  # residual: first layer on [h_K, 1, V, lo, hi] (folded)
+    p_first_single: tuple[np.ndarray, np.ndarray] | None  # the same as (Wᵀ, b) in float64
+    yj_b: _YJ
+    yj_p: _YJ | None
+    law: Any
+    gate_kind: str  # "", "speed_width", "quadratic" or "constant"
+    gate_coef: np.ndarray | None  # folded coefficients of the gate's logit
+    gate_intercept: float
+    gate_constant: float | None
+    tau: float
+
+    # ------------------------------------------------------------------ batches
+    def evaluate(
+        self, X: np.ndarray, probability: bool = True
+    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """``(sx_B, sx_P, gate)`` before clamping, each (N,) float64, for validated X (N, 3);
+        sx_P and gate are None for a single-head planner. ``gate`` is P_P, or with
+        ``probability=False`` the boolean "P_P > τ" computed without the sigmoid."""
+        n = len(X)
+        with _one_blas_thread(n > BLOCK_ROWS):
+            return self._evaluate(X, n, probability)
+
+    def _evaluate(self, X: np.ndarray, n: int, probability: bool):
+        block = min(n, BLOCK_ROWS)
+        bufs = _buffers(self.backbone.batch, block)
+        width = self.backbone.batch[-1].shape[0]  # h_K's width
+        xa = np.ones((4, n), dtype=BATCH_DTYPE)
+        xa[:3] = X.T
+        head = self.heads.batch[0]  # float64 (k, width + 1)
+        z = np.empty((head.shape[0], n))
+        keep = self.p_kind in ("hidden", "residual")
+        h_all = None
+        if keep:  # rows [h_K, 1] (and V, lo, hi for a residual head) for the P network
+            h_all = np.empty((width + (4 if self.p_kind == "residual" else 1), n), BATCH_DTYPE)
+            if self.p_kind == "residual":
+                h_all[width + 1 :] = xa[:3]
+        for s in range(0, n, block):
+            e = min(n, s + block)
+            h = _run_columns(self.backbone.batch, xa[:, s:e], bufs)  # [h_K; 1], float64
+            z[:, s:e] = head @ h
+            if keep:
+                h_all[: width + 1, s:e] = h
+        sx_b = self.yj_b.inverse(z[0])
+        if not self.p_kind:
+            return sx_b, None, None
+        if self.p_kind == "linear":
+            sx_p = self.yj_p.inverse(z[1])
+        elif self.p_kind == "physics":
+            sx_p = self.law.sx(X[:, 0])
+        else:
+            zp = self._p_network(h_all, n, block)
+            if self.p_kind == "residual":
+                zp = self.yj_p.forward(np.clip(sx_b, X[:, 1], X[:, 2])) + zp
+            sx_p = self.yj_p.inverse(zp)
+        return sx_b, sx_p, (self._gate(X) if probability else self._uses_p(X))
+
+    def _p_network(self, h_all: np.ndarray, n: int, block: int) -> np.ndarray:
+        """The hidden or residual P head's network output (N,) float64 from the stored columns
+        ([h_K; 1], or [h_K; 1; V; lo; hi] for a residual head)."""
+        mats = self.p_layers.batch
+        relu = (*([self.p_first] if self.p_first is not None else []), *mats[:-1])
+        bufs = _buffers(relu, block)
+        out = np.empty(n)
+        for s in range(0, n, block):
+            e = min(n, s + block)
+            h = _run_columns(relu, h_all[:, s:e], bufs)
+            out[s:e] = (mats[-1] @ h)[0]
+        return out
+
+    def _logit(self, X: np.ndarray) -> np.ndarray:
+        if self.gate_kind == "speed_width":
+            return X @ self.gate_coef + self.gate_intercept
+        v, lo, hi = X[:, 0], X[:, 1], X[:, 2]
+        c = self.gate_coef
+        return (
+            v * c[0] + lo * c[1] + hi * c[2]
+            + v * v * c[3] + v * lo * c[4] + v * hi * c[5]
+            + lo * lo * c[6] + lo * hi * c[7] + hi * hi * c[8]
+            + self.gate_intercept
+        )  # fmt: skip
+
+    def _uses_p(self, X: np.ndarray) -> np.ndarray:
+        """P_P > τ for each row; for 0 < τ < 1 as logit > ln(τ / (1 − τ)), without the sigmoid."""
+        if self.gate_kind == "constant" or not 0.0 < self.tau < 1.0:
+            return self._gate(X) > self.tau
+        return self._logit(X) > math.log(self.tau / (1.0 - self.tau))
+
+    def _gate(self, X: np.ndarray) -> np.ndarray:
+        if self.gate_kind == "constant":
+            return np.full(len(X), self.gate_constant)
+        return _sigmoid(self._logit(X))
+
+    # ---------------------------------------------------------------- one input
+    def plan_one(self, v: float, lo: float, hi: float) -> float:
+        """S_x (m) for one validated scenario, clamped into [lo, hi]."""
+        x = np.array((v, lo, hi))
+        h = _run_single(self.backbone.single, x, True)
+        z = _run_single(self.heads.single, h, False)
+        use_p = False
+        if self.p_kind:
+            use_p = self._gate_one(v, lo, hi) > self.tau
+        if not use_p:
+            raw = self.yj_b.inverse_one(float(z[0]))
+        elif self.p_kind == "linear":
+            raw = self.yj_p.inverse_one(float(z[1]))
+        elif self.p_kind == "physics":
+            raw = float(self.law.sx(np.array([v]))[0])
+        else:
+            W1, b1 = self.p_first_single if self.p_first_single else self.p_layers.single[0]
+            rest = self.p_layers.single if self.p_first_single else self.p_layers.single[1:]
+            inp = np.concatenate([h, x]) if self.p_first_single else h
+            r = inp @ W1
+            r += b1
+            np.maximum(r, 0.0, out=r)
+            zp = float(_run_single(rest, r, False)[0])
+            if self.p_kind == "residual":
+                sx_b = min(max(self.yj_b.inverse_one(float(z[0])), lo), hi)
+                zp += float(self.yj_p.forward(np.array([sx_b]))[0])
+            raw = self.yj_p.inverse_one(zp)
+        return min(max(raw, lo), hi)
+
+    def _gate_one(self, v: float, lo: float, hi: float) -> float:
+        if self.gate_kind == "constant":
+            return float(self.gate_constant)
+        c = self.gate_coef
+        if self.gate_kind == "speed_width":
+            logit = v * c[0] + lo * c[1] + hi * c[2] + self.gate_intercept
+        else:
+            logit = (
+                v * c[0] + lo * c[1] + hi * c[2]
+                + v * v * c[3] + v * lo * c[4] + v * hi * c[5]
+                + lo * lo * c[6] + lo * hi * c[7] + hi * hi * c[8]
+                + self.gate_intercept
+            )  # fmt: skip
+        return _sigmoid_one(float(logit))
+
+    def _clamped(self, X: np.ndarray) -> np.ndarray:
+        sx_b, sx_p, use_p = self.evaluate(X, probability=False)
+        raw = sx_b if sx_p is None else np.where(use_p, sx_p, sx_b)
+        return np.clip(raw, X[:, 1], X[:, 2])
+
+
+def _gate_parts(gate: Any) -> tuple[str, np.ndarray | None, float, float | None]:
+    """(kind, folded coefficients, intercept, constant) of a :class:`LogisticGate`: the logit
+    coef · (u − mean) / scale + intercept written directly in X's columns or products."""
+    if gate.constant_ is not None:
+        return "constant", None, 0.0, float(gate.constant_)
+    w = gate.coef_ / gate.scale_
+    intercept = float(gate.intercept_ - w @ gate.mean_)
+    if gate.features == "speed_width":  # u = [V, hi − lo]
+        return "speed_width", np.array([w[0], -w[1], w[1]]), intercept, None
+    return "quadratic", w.copy(), intercept, None
+
+
+def compile_planner(planner: Any) -> CompiledNetwork:
+    """The :class:`CompiledNetwork` of a :class:`GatedPlanner` or :class:`SingleHeadPlanner`."""
+    center, scale = planner.input_scaler.center_, planner.input_scaler.scale_
+    backbone = list(planner._backbone)
+    backbone[0] = _fold_scaler(*backbone[0], center, scale)
+    head_b = planner._heads["b"]
+    p_kind = getattr(planner, "p_head", "")
+    p_layers = p_first = p_first_single = None
+    heads = head_b
+    if p_kind == "linear":
+        (Wb, bb), (Wp, bp) = head_b[0], planner._heads["p"][0]
+        heads = [(np.vstack([Wb, Wp]), np.concatenate([bb, bp]))]
+    elif p_kind == "hidden":
+        p_layers = _Layers.of(planner._heads["p"])
+    elif p_kind == "residual":
+        layers = list(planner._heads["p"])
+        W1, b1 = layers[0]
+        width = W1.shape[1] - 3
+        Wx, b1f = _fold_scaler(W1[:, width:], b1, center, scale)
+        # Columns for [h_K; 1; V; lo; hi]: the h weights, the (folded) bias, the folded x weights.
+        p_first = np.hstack([W1[:, :width], b1f[:, None], Wx]).astype(BATCH_DTYPE)
+        p_first_single = (np.ascontiguousarray(np.hstack([W1[:, :width], Wx]).T), b1f)
+        p_layers = _Layers.of(layers[1:])
+    gate_kind, coef, intercept, constant = ("", None, 0.0, None)
+    if p_kind:
+        gate_kind, coef, intercept, constant = _gate_parts(planner.gate)
+    return CompiledNetwork(
+        backbone=_Layers.of(backbone, float64_last=True),
+        heads=_Layers.of(heads, float64_last=True),
+        p_kind=p_kind,
+        p_layers=p_layers,
+        p_first=p_first,
+        p_first_single=p_first_single,
+        yj_b=_yj(getattr(planner, "yj_b", None) or planner.target),
+        yj_p=_yj(getattr(planner, "yj_p", None)),
+        law=getattr(planner, "law", None),
+        gate_kind=gate_kind,
+        gate_coef=coef,
+        gate_intercept=intercept,
+        gate_constant=constant,
+        tau=float(getattr(planner, "tau", 1.0)),
+    )

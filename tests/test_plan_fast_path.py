@@ -1,0 +1,91 @@
+"""The planners' prepared plan-time path (issue 14) against the float64 reference path."""
+
+import numpy as np
+import pytest
+
+import planner
+from planner.catalog import SHIPPED_PLANNERS
+from planner.datasets import off_grid_scenarios
+from planner.inference import compiled
+from planner.oracle import exhaustive_search
+
+TOL_M = 1e-3
+
+
+def _reference(p, X):
+    """plan_details' S_x and head as the float64 reference path computes them."""
+    if hasattr(p, "gate"):
+        raw_b, raw_p = p.head_predictions(X)
+        use_p = p.gate.probability_of(X) > p.tau
+        raw = np.where(use_p, raw_p, raw_b)
+        head = np.where(use_p, "P", "B")
+    else:
+        raw = p.predict_raw(X)
+        head = np.full(len(X), "single")
+    return np.clip(raw, X[:, 1], X[:, 2]), head
+
+
+@pytest.fixture(scope="module")
+def inputs():
+    return off_grid_scenarios(100_000, 0)
+
+
+@pytest.mark.parametrize("name", SHIPPED_PLANNERS)
+def test_float32_batches_stay_within_a_millimetre_of_float64(name, inputs):
+    assert compiled.BATCH_DTYPE == np.float32
+    p = planner.load_pretrained(name)
+    ref, head = _reference(p, inputs)
+    d = p.plan_details(inputs)
+    assert np.abs(d.sx - ref).max() <= TOL_M
+    assert np.array_equal(d.head, head)  # the gate (float64) chooses the same head everywhere
+    assert np.array_equal(p.plan_batch(inputs), d.sx)
+    # One scenario at a time (the scalar path) agrees too.
+    rows = inputs[:: len(inputs) // 300]
+    single = np.array([p.plan(*map(float, r)) for r in rows])
+    assert np.abs(single - _reference(p, rows)[0]).max() <= TOL_M
+
+
+@pytest.mark.parametrize("name", ["planner-pcomf", "planner-pcomf-plus", "benchmark-2"])
+def test_blocks_do_not_change_a_row(name, inputs):
+    p = planner.load_pretrained(name)
+    X = inputs[:1000]
+    whole = p.plan_batch(X)
+    # A row's float32 products may round differently at another place in a block (~1e-5 m);
+    # a mistake in the block bookkeeping would be off by metres.
+    for n in (1, compiled.BLOCK_ROWS - 1, compiled.BLOCK_ROWS, compiled.BLOCK_ROWS + 1):
+        assert np.abs(p.plan_batch(X[:n]) - whole[:n]).max() <= 1e-4
+    assert np.abs(p.plan_batch(X[::-1])[::-1] - whole).max() <= 1e-4
+
+
+def test_predict_and_plan_accept_numpy_scalars_and_refuse_bad_ones():
+    p = planner.load_pretrained("planner-pcomf")
+    v, lo, hi = np.float32(25.0), np.float64(40.0), 180
+    assert p.plan(v, lo, hi) == pytest.approx(p.plan(25.0, 40.0, 180.0), abs=1e-9)
+    for args, name in (((0.0, 40.0, 180.0), "speed"), ((25.0, 40.0, 40.0), "sx_min"),
+                       ((25.0, np.nan, 180.0), "sx_min"), (("x", 40.0, 180.0), "speed")):  # fmt: skip
+        with pytest.raises(ValueError, match=name):
+            p.plan(*args)
+
+
+def test_scalar_exhaustive_search_equals_the_array_path():
+    rng = np.random.default_rng(3)
+    v = rng.uniform(5.6, 33.3, 300)
+    lo = rng.uniform(5, 240, 300)
+    hi = np.minimum(lo + rng.uniform(0.5, 245, 300), 250.0)
+    for a in (0.2943, 1.1772, 2.943):
+        sx, ok = exhaustive_search(v, lo, hi, a)
+        for i in range(0, 300, 7):
+            s1, o1 = exhaustive_search(float(v[i]), float(lo[i]), np.float64(hi[i]), a)
+            assert float(s1) == sx[i] and bool(o1) == ok[i]
+
+
+@pytest.mark.parametrize("lam", [-0.5, 0.0, 0.3, 1.0, 2.0, 2.18, 3.0])
+def test_fast_yeo_johnson_inverse_is_the_reference_bit_for_bit(lam):
+    from planner.inference.scaling import YeoJohnson
+
+    z = np.random.default_rng(0).normal(0.0, 3.0, 20_000)
+    ref = YeoJohnson(lam, 1.0, 2.0).inverse_transform(z)
+    fast = compiled._YJ(lam, 1.0, 2.0).inverse(z)
+    assert np.array_equal(ref, fast)
+    assert all(compiled._YJ(lam, 1.0, 2.0).inverse_one(float(x)) == pytest.approx(r, rel=1e-12)
+               for x, r in zip(z[:200], ref[:200]))  # fmt: skip
