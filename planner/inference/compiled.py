@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["BATCH_DTYPE", "BLOCK_ROWS", "CompiledNetwork", "compile_planner"]
+__all__ = ["BATCH_DTYPE", "BLOCK_ROWS", "CompiledNetwork", "compile_planner", "validated_columns"]
 
 BATCH_DTYPE = np.float32
 """Dtype of the batched matrix products (float32: within 1e-3 m of float64, and faster)."""
@@ -102,6 +102,24 @@ class _YJ:
         from planner.inference.scaling import yeo_johnson_forward
 
         return (yeo_johnson_forward(y, self.lam) - self.mean) / self.scale
+
+
+def validated_columns(X: Any) -> np.ndarray:
+    """Planner inputs X (N, 3) or (3,) [V_s m/s, S_x,min m, S_x,max m] as contiguous float64
+    rows (3, N) [V; lo; hi], the layout every plan-time step reads.
+
+    The common, valid case is checked on the rows in a few passes (min and max of each row: a
+    NaN or ±inf fails them); anything else goes to
+    :func:`planner.inference.planners.validate_inputs`, which words the error (or accepts)."""
+    arr = np.asarray(X, dtype=np.float64) if isinstance(X, np.ndarray) else None
+    if arr is not None and arr.ndim == 2 and arr.shape[1] == 3 and arr.shape[0] > 0:
+        XT = np.ascontiguousarray(arr.T)
+        low = XT.min(axis=1)
+        if low[0] > 0.0 and low[1] > 0.0 and XT.max() < math.inf and (XT[1] < XT[2]).all():
+            return XT
+    from planner.inference.planners import validate_inputs
+
+    return np.ascontiguousarray(validate_inputs(X).T)
 
 
 def _yj(t: Any) -> _YJ | None:
@@ -163,25 +181,29 @@ def _run_columns(mats: tuple[np.ndarray, ...], h: np.ndarray, bufs: list[tuple])
     Activations are kept features × rows so that each layer's output, written into a buffer
     whose last row is 1, is one contiguous slab (rows × features would need a strided write, 3×
     slower here). The ReLU takes an array of zeros, not the scalar 0: numpy's ``maximum`` against
-    a broadcast scalar runs about 4× slower per element (measured, numpy 2.4)."""
+    a broadcast scalar runs about 4× slower per element (measured, numpy 2.4). ``bufs`` holds, per
+    layer, (output view, zeros, next input view) for full blocks; a shorter block slices them."""
     m = h.shape[1]
-    for M, (buf, zeros) in zip(mats, bufs):
-        width = M.shape[0]
-        np.maximum(M @ h, zeros[:, :m], out=buf[:width, :m])
-        h = buf[: width + 1, :m]
+    for M, (out, zeros, nxt) in zip(mats, bufs):
+        if m == out.shape[1]:
+            np.maximum(M @ h, zeros, out=out)
+            h = nxt
+        else:
+            np.maximum(M @ h, zeros[:, :m], out=out[:, :m])
+            h = nxt[:, :m]
     return h
 
 
-def _buffers(mats: tuple[np.ndarray, ...], columns: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(output buffer of ones (width + 1, columns), zeros (width, columns)) per layer, for
-    :func:`_run_columns`."""
-    return [
-        (
-            np.ones((M.shape[0] + 1, columns), dtype=M.dtype),
-            np.zeros((M.shape[0], columns), M.dtype),
-        )
-        for M in mats
-    ]
+def _buffers(mats: tuple[np.ndarray, ...], columns: int) -> list[tuple[np.ndarray, ...]]:
+    """Per layer of :func:`_run_columns`: a buffer of ones (width + 1, columns) seen as the
+    output rows (width, columns) and as the next layer's input (width + 1, columns), and the
+    zeros (width, columns) of the ReLU."""
+    out = []
+    for M in mats:
+        width = M.shape[0]
+        buf = np.ones((width + 1, columns), dtype=M.dtype)
+        out.append((buf[:width], np.zeros((width, columns), M.dtype), buf))
+    return out
 
 
 _BLAS = None  # threadpoolctl's controller of the loaded BLAS, made on first use (False: none)
@@ -227,49 +249,73 @@ class CompiledNetwork:
     tau: float
 
     # ------------------------------------------------------------------ batches
-    def evaluate(
-        self, X: np.ndarray, probability: bool = True
-    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-        """``(sx_B, sx_P, gate)`` before clamping, each (N,) float64, for validated X (N, 3);
-        sx_P and gate are None for a single-head planner. ``gate`` is P_P, or with
-        ``probability=False`` the boolean "P_P > τ" computed without the sigmoid."""
-        n = len(X)
-        with _one_blas_thread(n > BLOCK_ROWS):
-            return self._evaluate(X, n, probability)
-
-    def _evaluate(self, X: np.ndarray, n: int, probability: bool):
-        block = min(n, BLOCK_ROWS)
-        bufs = _buffers(self.backbone.batch, block)
-        width = self.backbone.batch[-1].shape[0]  # h_K's width
-        xa = np.ones((4, n), dtype=BATCH_DTYPE)
-        xa[:3] = X.T
-        head = self.heads.batch[0]  # float64 (k, width + 1)
-        z = np.empty((head.shape[0], n))
-        keep = self.p_kind in ("hidden", "residual")
-        h_all = None
-        if keep:  # rows [h_K, 1] (and V, lo, hi for a residual head) for the P network
-            h_all = np.empty((width + (4 if self.p_kind == "residual" else 1), n), BATCH_DTYPE)
-            if self.p_kind == "residual":
-                h_all[width + 1 :] = xa[:3]
-        for s in range(0, n, block):
-            e = min(n, s + block)
-            h = _run_columns(self.backbone.batch, xa[:, s:e], bufs)  # [h_K; 1], float64
-            z[:, s:e] = head @ h
-            if keep:
-                h_all[: width + 1, s:e] = h
+    def evaluate(self, XT: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """``(sx_B, sx_P, P_P)`` before clamping, each (N,) float64, for validated inputs as
+        contiguous rows XT (3, N) [V; lo; hi] (:func:`validated_columns`); sx_P and P_P are None
+        for a single-head planner."""
+        z, h_all = self._forward(XT)
         sx_b = self.yj_b.inverse(z[0])
         if not self.p_kind:
             return sx_b, None, None
-        if self.p_kind == "linear":
-            sx_p = self.yj_p.inverse(z[1])
-        elif self.p_kind == "physics":
-            sx_p = self.law.sx(X[:, 0])
+        return sx_b, self._p_output(z, h_all, sx_b, XT), self._gate(XT)
+
+    def plan_batch(self, XT: np.ndarray) -> np.ndarray:
+        """S_x (m), (N,), clamped into the range, for validated XT (3, N): each row's head only.
+        The gate's choice is "logit > ln(τ / (1 − τ))", the same as P_P > τ without the sigmoid."""
+        z, h_all = self._forward(XT)
+        lo, hi = XT[1], XT[2]
+        if not self.p_kind:
+            return np.clip(self.yj_b.inverse(z[0]), lo, hi)
+        use_p = self._uses_p(XT)
+        if self.p_kind == "linear":  # one Yeo–Johnson inverse per row, not two
+            raw = np.empty(len(use_p))
+            raw[use_p] = self.yj_p.inverse(z[1][use_p])
+            raw[~use_p] = self.yj_b.inverse(z[0][~use_p])
         else:
-            zp = self._p_network(h_all, n, block)
-            if self.p_kind == "residual":
-                zp = self.yj_p.forward(np.clip(sx_b, X[:, 1], X[:, 2])) + zp
-            sx_p = self.yj_p.inverse(zp)
-        return sx_b, sx_p, (self._gate(X) if probability else self._uses_p(X))
+            sx_b = self.yj_b.inverse(z[0])
+            raw = np.where(use_p, self._p_output(z, h_all, sx_b, XT), sx_b)
+        return np.clip(raw, lo, hi)
+
+    def _forward(self, XT: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """The heads' outputs z (k, N) float64, and for a hidden or residual P head the columns
+        it reads ([h_K; 1], plus V, lo, hi for residual), from XT (3, N)."""
+        n = XT.shape[1]
+        with _one_blas_thread(n > BLOCK_ROWS):
+            block = min(n, BLOCK_ROWS)
+            bufs = _buffers(self.backbone.batch, block)
+            width = self.backbone.batch[-1].shape[0]  # h_K's width
+            xa = np.ones((4, n), dtype=BATCH_DTYPE)
+            xa[:3] = XT
+            head = self.heads.batch[0]  # float64 (k, width + 1)
+            z = np.empty((head.shape[0], n))
+            h_all = None
+            if self.p_kind in ("hidden", "residual"):
+                rows = width + (4 if self.p_kind == "residual" else 1)
+                h_all = np.empty((rows, n), BATCH_DTYPE)
+                if self.p_kind == "residual":
+                    h_all[width + 1 :] = xa[:3]
+            for s in range(0, n, block):
+                e = min(n, s + block)
+                h = _run_columns(self.backbone.batch, xa[:, s:e], bufs)  # [h_K; 1], float64
+                z[:, s:e] = head @ h
+                if h_all is not None:
+                    h_all[: width + 1, s:e] = h
+            if h_all is not None:
+                z = (z, self._p_network(h_all, n, block))
+        if isinstance(z, tuple):
+            return z[0], z[1]
+        return z, None
+
+    def _p_output(self, z, zp_net, sx_b: np.ndarray, XT: np.ndarray) -> np.ndarray:
+        """The P head's S_x (m) before clamping, (N,)."""
+        if self.p_kind == "linear":
+            return self.yj_p.inverse(z[1])
+        if self.p_kind == "physics":
+            return self.law.sx(XT[0])
+        zp = zp_net
+        if self.p_kind == "residual":
+            zp = self.yj_p.forward(np.clip(sx_b, XT[1], XT[2])) + zp
+        return self.yj_p.inverse(zp)
 
     def _p_network(self, h_all: np.ndarray, n: int, block: int) -> np.ndarray:
         """The hidden or residual P head's network output (N,) float64 from the stored columns
@@ -284,10 +330,11 @@ class CompiledNetwork:
             out[s:e] = (mats[-1] @ h)[0]
         return out
 
-    def _logit(self, X: np.ndarray) -> np.ndarray:
+    def _logit(self, XT: np.ndarray) -> np.ndarray:
+        """The gate's logit (N,) from XT (3, N) [V; lo; hi] (float64)."""
         if self.gate_kind == "speed_width":
-            return X @ self.gate_coef + self.gate_intercept
-        v, lo, hi = X[:, 0], X[:, 1], X[:, 2]
+            return self.gate_coef @ XT + self.gate_intercept
+        v, lo, hi = XT
         c = self.gate_coef
         return (
             v * c[0] + lo * c[1] + hi * c[2]
@@ -296,16 +343,17 @@ class CompiledNetwork:
             + self.gate_intercept
         )  # fmt: skip
 
-    def _uses_p(self, X: np.ndarray) -> np.ndarray:
-        """P_P > τ for each row; for 0 < τ < 1 as logit > ln(τ / (1 − τ)), without the sigmoid."""
+    def _uses_p(self, XT: np.ndarray) -> np.ndarray:
+        """P_P > τ for each column of XT; for 0 < τ < 1 as logit > ln(τ / (1 − τ))."""
         if self.gate_kind == "constant" or not 0.0 < self.tau < 1.0:
-            return self._gate(X) > self.tau
-        return self._logit(X) > math.log(self.tau / (1.0 - self.tau))
+            return self._gate(XT) > self.tau
+        return self._logit(XT) > math.log(self.tau / (1.0 - self.tau))
 
-    def _gate(self, X: np.ndarray) -> np.ndarray:
+    def _gate(self, XT: np.ndarray) -> np.ndarray:
+        """P_P (N,) from XT (3, N)."""
         if self.gate_kind == "constant":
-            return np.full(len(X), self.gate_constant)
-        return _sigmoid(self._logit(X))
+            return np.full(XT.shape[1], self.gate_constant)
+        return _sigmoid(self._logit(XT))
 
     # ---------------------------------------------------------------- one input
     def plan_one(self, v: float, lo: float, hi: float) -> float:
@@ -351,10 +399,7 @@ class CompiledNetwork:
             )  # fmt: skip
         return _sigmoid_one(float(logit))
 
-    def _clamped(self, X: np.ndarray) -> np.ndarray:
-        sx_b, sx_p, use_p = self.evaluate(X, probability=False)
-        raw = sx_b if sx_p is None else np.where(use_p, sx_p, sx_b)
-        return np.clip(raw, X[:, 1], X[:, 2])
+
 
 
 def _gate_parts(gate: Any) -> tuple[str, np.ndarray | None, float, float | None]:

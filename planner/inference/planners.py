@@ -40,7 +40,7 @@ from planner.inference.artifact import (
     read_planner_artifact,
     write_planner_artifact,
 )
-from planner.inference.compiled import compile_planner
+from planner.inference.compiled import compile_planner, validated_columns
 from planner.inference.gate import LogisticGate
 from planner.inference.heads import P_HEAD_KINDS, SpeedLaw
 from planner.inference.scaling import RobustScaler, YeoJohnson
@@ -197,7 +197,7 @@ class _PlannerBase:
 
     def plan_batch(self, X: Any) -> np.ndarray:
         """S_x (m), shape (N,), for X of shape (N, 3) [speed m/s, sx_min m, sx_max m]."""
-        return self._net._clamped(validate_inputs(X))
+        return self._net.plan_batch(validated_columns(X))
 
     def plan(self, speed: float, sx_min: float, sx_max: float) -> float:
         """S_x (m) for one scenario: speed m/s, feasible range [sx_min, sx_max] m."""
@@ -248,8 +248,9 @@ class _PlannerBase:
             ``(action, state)``: float32 actions in [-1, 1] of shape (1,) or (N, 1).
         """
         single = np.ndim(observation) == 1
-        X = validate_inputs(observation_to_si(observation))
-        sx = self._net._clamped(X)
+        XT = validated_columns(observation_to_si(observation))
+        sx = self._net.plan_batch(XT)
+        X = XT.T
         action = sx_to_action(sx, X[:, 1], X[:, 2]).astype(np.float32)[:, None]
         return (action[0] if single else action), state
 
@@ -301,8 +302,9 @@ class SingleHeadPlanner(_PlannerBase):
         return self.target.inverse_transform(self._head_transformed(h, "b"))
 
     def plan_details(self, X: Any) -> PlanDetails:
-        X = validate_inputs(X)
-        raw = self._net.evaluate(X)[0]
+        XT = validated_columns(X)
+        X = XT.T
+        raw = self._net.evaluate(XT)[0]
         sx, clamped = _clamp(raw, X)
         return PlanDetails(sx, raw, clamped, np.full(len(sx), "single"), None)
 
@@ -394,8 +396,9 @@ class GatedPlanner(_PlannerBase):
         return self.gate.probability_of(validate_inputs(X))
 
     def plan_details(self, X: Any) -> PlanDetails:
-        X = validate_inputs(X)
-        raw_b, raw_p, prob = self._net.evaluate(X)
+        XT = validated_columns(X)
+        X = XT.T
+        raw_b, raw_p, prob = self._net.evaluate(XT)
         use_p = prob > self.tau
         raw = np.where(use_p, raw_p, raw_b)
         sx, clamped = _clamp(raw, X)

@@ -50,7 +50,13 @@ from planner.perf.env_speed import (
     native_vector_timing,
     synthetic_timing,
 )
-from planner.perf.timing import Timing, measure, per_call_ns
+from planner.perf.timing import (
+    Timing,
+    measure,
+    measure_interleaved,
+    paired_ratio,
+    per_call_ns_interleaved,
+)
 
 __all__ = ["PerfArgs", "run_perf"]
 
@@ -120,17 +126,34 @@ def _percentiles_us(ns: np.ndarray) -> dict[str, float]:
 
 
 def _planning_pass(model: Any, X: np.ndarray, a_lim: float, args: PerfArgs) -> dict[str, Any]:
-    """One pass of the planning figures on the scenarios X (N, 3), under the current load."""
+    """One pass of the planning figures on the scenarios X (N, 3), under the current load.
+
+    The planner and its references run interleaved, round by round (batches) and call by call
+    (single scenarios), and each ratio is the median of the per-round ratios: this machine's
+    speed drifts by tens of percent within a minute, which would otherwise land on one side."""
     from threadpoolctl import threadpool_limits
 
     v, lo, hi = X[:, 0], X[:, 1], X[:, 2]
-    t_plan = measure(lambda _: model.plan_batch(X), 1, args.repeat)
+
+    def batch() -> None:
+        model.plan_batch(X)
+
+    def search() -> None:
+        exhaustive_search(v, lo, hi, a_lim, resolution=0.1)
+
+    def closed() -> None:
+        optimal_sx(v, lo, hi, a_lim)
+
+    # About equal wall time per name and round: the search is ~20x a batch, ~200x the closed form.
+    t = measure_interleaved({"plan_batch": (batch, 10), "search": (search, 1),
+                             "closed": (closed, 100)}, args.repeat)  # fmt: skip
+    per_call = {k: Timing(1, tuple(s / v.n for s in v.seconds)) for k, v in t.items()}
     by_threads = {}
     for n in (1, 2):
         with threadpool_limits(n, user_api="blas"):
-            by_threads[str(n)] = _timing_row(measure(lambda _: model.plan_batch(X), 1, args.repeat))
-    t_exh = measure(lambda _: exhaustive_search(v, lo, hi, a_lim, resolution=0.1), 1, args.repeat)
-    t_closed = measure(lambda _: optimal_sx(v, lo, hi, a_lim), 1, args.repeat)
+            by_threads[str(n)] = _timing_row(
+                measure(lambda _: model.plan_batch(X), 10, args.repeat)
+            )
 
     # Cycle through the scenarios so that no call is served from a warm cache of the same input.
     rows = [(float(a), float(b), float(c)) for a, b, c in X]
@@ -145,16 +168,19 @@ def _planning_pass(model: Any, X: np.ndarray, a_lim: float, args: PerfArgs) -> d
     def one_closed() -> None:
         optimal_sx_one(*rows[next(cursor) % len(rows)], a_lim, DEFAULT_LANE_WIDTH)
 
-    plan_us = _percentiles_us(np.array(per_call_ns(one_plan, args.single_calls, warmup=100)))
-    search_us = _percentiles_us(np.array(per_call_ns(one_search, args.single_calls, warmup=100)))
-    closed_us = _percentiles_us(np.array(per_call_ns(one_closed, args.single_calls, warmup=100)))
+    ns = per_call_ns_interleaved(
+        {"plan": one_plan, "search": one_search, "closed": one_closed}, args.single_calls
+    )
+    plan_us, search_us, closed_us = (_percentiles_us(np.array(ns[k])) for k in ns)
     return {
-        "plan_batch": _timing_row(t_plan),
+        "plan_batch": _timing_row(per_call["plan_batch"]),
         "plan_batch_blas_threads": by_threads,
-        "exhaustive_search": _timing_row(t_exh),
-        "closed_form": _timing_row(t_closed),
-        "speedup_vs_exhaustive": t_exh.median / t_plan.median,
-        "slowdown_vs_closed_form": t_plan.median / t_closed.median,
+        "exhaustive_search": _timing_row(per_call["search"]),
+        "closed_form": _timing_row(per_call["closed"]),
+        "speedup_vs_exhaustive": paired_ratio(t["search"], t["plan_batch"])["median"],
+        "speedup_vs_exhaustive_range": paired_ratio(t["search"], t["plan_batch"]),
+        "slowdown_vs_closed_form": paired_ratio(t["plan_batch"], t["closed"])["median"],
+        "slowdown_vs_closed_form_range": paired_ratio(t["plan_batch"], t["closed"]),
         "plan_single_us": plan_us,
         "exhaustive_single_us": search_us,
         "closed_form_single_us": closed_us,

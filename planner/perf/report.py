@@ -29,8 +29,9 @@ def table(r: dict[str, Any]) -> str:
         threads = q["plan_batch_blas_threads"]
         rows += [
             (f"`plan_batch`, {pl['scenarios']:,} off-grid scenarios ({label})", ms(q["plan_batch"]),
-             f"efficient exhaustive 0.1 m: {ms(q['exhaustive_search'])} → **{q['speedup_vs_exhaustive']:.0f}×** "
-             f"faster; closed form: {ms(q['closed_form'])} → {q['slowdown_vs_closed_form']:.0f}× slower; "
+             f"efficient exhaustive 0.1 m: {ms(q['exhaustive_search'])} → **{q['speedup_vs_exhaustive']:.1f}×** "
+             f"[{q['speedup_vs_exhaustive_range']['min']:.1f}–{q['speedup_vs_exhaustive_range']['max']:.1f}] faster; "
+             f"closed form: {ms(q['closed_form'])} → {q['slowdown_vs_closed_form']:.1f}× slower; "
              f"with 1 / 2 BLAS threads: {threads['1']['median_s'] * 1e3:.2f} / {threads['2']['median_s'] * 1e3:.2f} ms",
              f"≥ 20× and ≤ 60×: {ok(q['speedup_vs_exhaustive'] >= 20 and q['slowdown_vs_closed_form'] <= 60)}"),
             (f"single `plan()` ({label})", f"p50 {q['plan_single_us']['p50']:.1f} µs, p99 {q['plan_single_us']['p99']:.1f} µs",

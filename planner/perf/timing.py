@@ -7,7 +7,14 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["Timing", "measure", "per_call_ns"]
+__all__ = [
+    "Timing",
+    "measure",
+    "per_call_ns",
+    "measure_interleaved",
+    "paired_ratio",
+    "per_call_ns_interleaved",
+]
 
 
 @dataclass(frozen=True)
@@ -61,4 +68,49 @@ def per_call_ns(call: Callable[[], object], n: int, warmup: int = 100) -> list[i
         t0 = clock()
         call()
         out.append(clock() - t0)
+    return out
+
+
+def measure_interleaved(
+    runs: dict[str, tuple[Callable[[], object], int]], rounds: int = 5
+) -> dict[str, Timing]:
+    """Time several functions round by round, so that drift in the machine's speed (frequency,
+    neighbours) hits each of them alike. ``runs`` maps a name to ``(call, n)``: each round runs
+    ``call()`` n times per name, in turn; a warm-up round goes first. Returns one
+    :class:`Timing` of n operations per name, one wall time per round."""
+    if rounds < 1 or any(n < 1 for _, n in runs.values()):
+        raise ValueError(f"need rounds >= 1 and n >= 1, got {rounds} and {runs}")
+    for call, _ in runs.values():
+        call()
+    seconds: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(rounds):
+        for name, (call, n) in runs.items():
+            t0 = time.perf_counter()
+            for _ in range(n):
+                call()
+            seconds[name].append(time.perf_counter() - t0)
+    return {name: Timing(runs[name][1], tuple(s)) for name, s in seconds.items()}
+
+
+def paired_ratio(num: Timing, den: Timing) -> dict[str, float]:
+    """Per-operation time ratio num / den round by round (timings of
+    :func:`measure_interleaved`): median, min and max over the rounds."""
+    r = [(a / num.n) / (b / den.n) for a, b in zip(num.seconds, den.seconds)]
+    return {"median": statistics.median(r), "min": min(r), "max": max(r)}
+
+
+def per_call_ns_interleaved(
+    calls: dict[str, Callable[[], object]], n: int, warmup: int = 100
+) -> dict[str, list[int]]:
+    """Individual wall times (ns) of ``n`` calls of each function, alternating call by call."""
+    for _ in range(warmup):
+        for call in calls.values():
+            call()
+    out: dict[str, list[int]] = {name: [] for name in calls}
+    clock = time.perf_counter_ns
+    for _ in range(n):
+        for name, call in calls.items():
+            t0 = clock()
+            call()
+            out[name].append(clock() - t0)
     return out
