@@ -400,8 +400,6 @@ class CompiledNetwork:
         return _sigmoid_one(float(logit))
 
 
-
-
 def _gate_parts(gate: Any) -> tuple[str, np.ndarray | None, float, float | None]:
     """(kind, folded coefficients, intercept, constant) of a :class:`LogisticGate`: the logit
     coef · (u − mean) / scale + intercept written directly in X's columns or products."""
