@@ -18,8 +18,9 @@
 - Synthetic (and given) scenarios (:class:`PlotRenderer`): a matplotlib figure of y(x) and
   a_y(x), drawn with the Agg canvas (``rgb_array``) or in a pyplot window (``human``).
 
-Renderers keep no pygame objects between calls (fonts are cached per process), so an
-environment that has rendered can still be deep-copied and pickled.
+Renderers keep no pygame objects between calls (fonts are cached per process), except the
+window of ``render_mode="human"``; the environment drops its renderer when it is copied or
+pickled, so an environment that has rendered can still be deep-copied and pickled.
 """
 
 from __future__ import annotations

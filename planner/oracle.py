@@ -99,18 +99,19 @@ def exhaustive_search(
         ValueError: for invalid arguments, or more than :data:`MAX_CANDIDATES` candidates in a
             scenario (naming ``sx_min``, ``sx_max`` and ``resolution``).
     """
-    case = _scalar_case((speed, sx_min, sx_max, a_lim, sy))
-    if case is not None and type(resolution) is float and 0.0 < resolution < math.inf:
-        n = math.ceil((case[2] - case[1]) / resolution)
-        if n + 1 <= MAX_CANDIDATES:
-            sx, ok = _search_one(*case, n, resolution)
-            return np.asarray(sx), np.asarray(ok)
     res = float(require_positive("resolution", resolution))
     chunk = require_int("chunk_size", chunk_size, minimum=1)
+    case = _scalar_case((speed, sx_min, sx_max, a_lim, sy))
+    if case is not None:
+        steps = (case[2] - case[1]) / res
+        if steps + 1 <= MAX_CANDIDATES:  # False for inf too; the array path words the error
+            sx, ok = _search_one(*case, math.ceil(steps), res)
+            return np.asarray(sx), np.asarray(ok)
     v, lo, hi, a, s = scenario_arrays(speed, sx_min, sx_max, a_lim, sy)
     shape = v.shape
     v, lo, hi, a, s = (arr.ravel() for arr in (v, lo, hi, a, s))
-    n_steps = np.ceil((hi - lo) / res)  # grid points below sx_max, per scenario
+    with np.errstate(over="ignore"):  # a resolution too fine overflows to inf: refused below
+        n_steps = np.ceil((hi - lo) / res)  # grid points below sx_max, per scenario
     too_many = n_steps + 1 > MAX_CANDIDATES
     if too_many.any():
         i = int(np.argmax(too_many))
@@ -118,7 +119,7 @@ def exhaustive_search(
         raise ValueError(
             f"exhaustive_search: sx_min={lo[i].item()!r}, sx_max={hi[i].item()!r} at resolution={res!r} m "
             f"gives "
-            f"{int(n_steps[i]) + 1} candidates{at}, more than MAX_CANDIDATES={MAX_CANDIDATES}; "
+            f"{n_steps[i] + 1:.4g} candidates{at}, more than MAX_CANDIDATES={MAX_CANDIDATES}; "
             "use a coarser resolution or a narrower range"
         )
     n_steps = n_steps.astype(np.int64)

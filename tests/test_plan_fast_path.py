@@ -89,3 +89,103 @@ def test_fast_yeo_johnson_inverse_is_the_reference_bit_for_bit(lam):
     assert np.array_equal(ref, fast)
     assert all(compiled._YJ(lam, 1.0, 2.0).inverse_one(float(x)) == pytest.approx(r, rel=1e-12)
                for x, r in zip(z[:200], ref[:200]))  # fmt: skip
+
+
+def _variants():
+    """planner-pcomf rebuilt with every gate and P-head kind the plan-time path handles."""
+    import dataclasses
+
+    from planner.inference.gate import LogisticGate
+    from planner.inference.heads import SpeedLaw
+
+    p = planner.load_pretrained("planner-pcomf")
+    g = p.gate
+    rng = np.random.default_rng(1)
+    quadratic = LogisticGate(
+        np.array([20, 60, 180, 450, 1200, 3600, 4500, 11000, 33000.0]),
+        np.array([8, 50, 60, 300, 1000, 2000, 5000, 9000, 20000.0]),
+        rng.normal(0, 1, 9), 0.2, None, "quadratic", "density-ratio",
+    )  # fmt: skip
+    no_p = {k: v for k, v in p.weights.items() if not k.startswith("head_p.")}
+    width = p.weights["head_b.weight"].shape[1]
+    hidden = {  # an identity layer (h_K ≥ 0 after its ReLU) before the linear head
+        **no_p,
+        "head_p.0.weight": np.eye(width, dtype=np.float32),
+        "head_p.0.bias": np.zeros(width, np.float32),
+        "head_p.2.weight": p.weights["head_p.0.weight"],
+        "head_p.2.bias": p.weights["head_p.0.bias"],
+    }
+    law = SpeedLaw(np.array([np.log(3.0), -0.1]), 3.0, 0.5)
+    return {
+        "constant gate": dataclasses.replace(p, gate=dataclasses.replace(g, constant_=0.7)),
+        "quadratic gate": dataclasses.replace(p, gate=quadratic, tau=0.5),
+        "tau 0": dataclasses.replace(p, tau=0.0),
+        "tau 1": dataclasses.replace(p, tau=1.0),
+        "hidden head": dataclasses.replace(p, weights=hidden, p_head="hidden"),
+        "physics head": dataclasses.replace(p, weights=no_p, p_head="physics", law=law, yj_p=None),
+        "single head": p.baseline_planner(),
+    }
+
+
+@pytest.mark.parametrize("kind", list(_variants()))
+def test_every_gate_and_head_kind_matches_the_reference(kind):
+    p = _variants()[kind]
+    X = off_grid_scenarios(20_000, 3)
+    ref = p._reference_details(X)
+    d = p.plan_details(X)
+    assert np.abs(d.sx - ref.sx).max() <= TOL_M
+    assert np.array_equal(d.head, ref.head)
+    assert np.abs(p.plan_batch(X) - ref.sx).max() <= TOL_M
+    rows = X[::200]
+    assert np.abs(np.array([p.plan(*r) for r in rows]) - ref.sx[::200]).max() <= TOL_M
+
+
+def test_empty_batches_and_inputs_beyond_float32():
+    for name in ("planner-pcomf", "planner-pcomf-plus", "benchmark-1"):
+        p = planner.load_pretrained(name)
+        assert p.plan_batch(np.zeros((0, 3))).shape == (0,)
+        assert p.plan_details(np.zeros((0, 3))).sx.shape == (0,)
+        assert p.predict(np.zeros((0, 3), np.float32))[0].shape == (0, 1)
+        # float32 overflows; the float64 reference takes over and the clamp holds.
+        X = np.array([[30.0, 10.0, 1e39], [30.0, 10.0, 200.0]])
+        sx = p.plan_batch(X)
+        assert np.isfinite(sx).all() and (sx >= X[:, 1]).all() and (sx <= X[:, 2]).all()
+        assert np.isfinite(p.plan(1e-300, 1e-300, 1e100))
+
+
+def test_the_blas_limit_is_shared_by_concurrent_callers_and_restored():
+    import threading
+
+    from threadpoolctl import threadpool_info
+
+    before = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+    p = planner.load_pretrained("planner-pcomf")
+    X = off_grid_scenarios(5_000, 0)
+    want = p.plan_batch(X)
+    got, errors = [], []
+
+    def work():
+        try:
+            for _ in range(10):
+                got.append(p.plan_batch(X))
+        except Exception as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors and all(np.array_equal(g, want) for g in got)
+    after = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+    assert after == before
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [({"chunk_size": 0}, "chunk_size"), ({"resolution": 5e-324}, "MAX_CANDIDATES"),
+     ({"resolution": 0.0}, "resolution")],
+)  # fmt: skip
+def test_scalar_exhaustive_search_checks_its_options(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        exhaustive_search(30.0, 10.0, 100.0, 1.0, **kwargs)

@@ -1,7 +1,7 @@
 """The planners' plan-time path, prepared once per planner so that a call does no avoidable work.
 
 :class:`GatedPlanner` and :class:`SingleHeadPlanner` (:mod:`planner.inference.planners`) plan
-through a :class:`CompiledNetwork` built on first use. What it prepares once:
+through a :class:`CompiledNetwork` built with the planner. What it prepares once:
 
 - the robust scaler of eq. (13) folded into the first layer,
   W₁ x̃ + b₁ = (W₁ / s) x + (b₁ − (W₁ / s) c), and likewise into the x̃ columns of a residual
@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -111,9 +112,9 @@ def validated_columns(X: Any) -> np.ndarray:
     The common, valid case is checked on the rows in a few passes (min and max of each row: a
     NaN or ±inf fails them); anything else goes to
     :func:`planner.inference.planners.validate_inputs`, which words the error (or accepts)."""
-    arr = np.asarray(X, dtype=np.float64) if isinstance(X, np.ndarray) else None
+    arr = X if isinstance(X, np.ndarray) and X.dtype.kind == "f" else None
     if arr is not None and arr.ndim == 2 and arr.shape[1] == 3 and arr.shape[0] > 0:
-        XT = np.ascontiguousarray(arr.T)
+        XT = np.ascontiguousarray(arr.T, dtype=np.float64)
         low = XT.min(axis=1)
         if low[0] > 0.0 and low[1] > 0.0 and XT.max() < math.inf and (XT[1] < XT[2]).all():
             return XT
@@ -206,13 +207,25 @@ def _buffers(mats: tuple[np.ndarray, ...], columns: int) -> list[tuple[np.ndarra
     return out
 
 
+LIMIT_BLAS_THREADS = True
+"""Hold BLAS to one thread while a batch larger than a block is planned (module notes). The
+performance harness turns it off to measure 1 and 2 BLAS threads."""
+
 _BLAS = None  # threadpoolctl's controller of the loaded BLAS, made on first use (False: none)
+_LIMIT_LOCK = threading.Lock()
+_LIMIT_USERS = 0  # threads inside _one_blas_thread; the first sets the limit, the last restores
+_LIMITER = None
 
 
 @contextlib.contextmanager
 def _one_blas_thread(active: bool) -> Iterator[None]:
-    """BLAS limited to one thread inside the block when ``active`` (and threadpoolctl is there)."""
-    global _BLAS
+    """BLAS limited to one thread inside the block when ``active`` (and threadpoolctl is there).
+
+    The limit is process-wide (threadpoolctl sets the BLAS library's own thread count), so other
+    threads' BLAS calls also run on one thread meanwhile. Concurrent callers share one limit: the
+    first to enter sets it and the last to leave restores the original count."""
+    global _BLAS, _LIMIT_USERS, _LIMITER
+    active = active and LIMIT_BLAS_THREADS
     if active and _BLAS is None:
         try:
             from threadpoolctl import ThreadpoolController
@@ -223,8 +236,18 @@ def _one_blas_thread(active: bool) -> Iterator[None]:
     if not active or not _BLAS:
         yield
         return
-    with _BLAS.limit(limits=1):
+    with _LIMIT_LOCK:
+        if _LIMIT_USERS == 0:
+            _LIMITER = _BLAS.limit(limits=1)
+        _LIMIT_USERS += 1
+    try:
         yield
+    finally:
+        with _LIMIT_LOCK:
+            _LIMIT_USERS -= 1
+            if _LIMIT_USERS == 0:
+                _LIMITER.restore_original_limits()
+                _LIMITER = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -260,8 +283,10 @@ class CompiledNetwork:
         return sx_b, self._p_output(z, h_all, sx_b, XT), self._gate(XT)
 
     def plan_batch(self, XT: np.ndarray) -> np.ndarray:
-        """S_x (m), (N,), clamped into the range, for validated XT (3, N): each row's head only.
-        The gate's choice is "logit > ln(τ / (1 − τ))", the same as P_P > τ without the sigmoid."""
+        """S_x (m), (N,), before the caller's finiteness check and clamped into the range, for
+        validated XT (3, N). The gate's choice is "logit > ln(τ / (1 − τ))", the same as
+        P_P > τ without the sigmoid; a linear P head's Yeo–Johnson inverse runs only on the rows
+        that use it (and the B head's on the others)."""
         z, h_all = self._forward(XT)
         lo, hi = XT[1], XT[2]
         if not self.p_kind:
@@ -280,8 +305,9 @@ class CompiledNetwork:
         """The heads' outputs z (k, N) float64, and for a hidden or residual P head the columns
         it reads ([h_K; 1], plus V, lo, hi for residual), from XT (3, N)."""
         n = XT.shape[1]
-        with _one_blas_thread(n > BLOCK_ROWS):
-            block = min(n, BLOCK_ROWS)
+        # Inputs beyond float32's range overflow here; the caller then falls back to float64.
+        with _one_blas_thread(n > BLOCK_ROWS), np.errstate(over="ignore", invalid="ignore"):
+            block = max(1, min(n, BLOCK_ROWS))  # an empty batch still gets 1-column buffers
             bufs = _buffers(self.backbone.batch, block)
             width = self.backbone.batch[-1].shape[0]  # h_K's width
             xa = np.ones((4, n), dtype=BATCH_DTYPE)
@@ -291,7 +317,7 @@ class CompiledNetwork:
             h_all = None
             if self.p_kind in ("hidden", "residual"):
                 rows = width + (4 if self.p_kind == "residual" else 1)
-                h_all = np.empty((rows, n), BATCH_DTYPE)
+                h_all = np.empty((rows, n))  # float64, as h_K is
                 if self.p_kind == "residual":
                     h_all[width + 1 :] = xa[:3]
             for s in range(0, n, block):
@@ -334,14 +360,13 @@ class CompiledNetwork:
         """The gate's logit (N,) from XT (3, N) [V; lo; hi] (float64)."""
         if self.gate_kind == "speed_width":
             return self.gate_coef @ XT + self.gate_intercept
-        v, lo, hi = XT
-        c = self.gate_coef
-        return (
-            v * c[0] + lo * c[1] + hi * c[2]
-            + v * v * c[3] + v * lo * c[4] + v * hi * c[5]
-            + lo * lo * c[6] + lo * hi * c[7] + hi * hi * c[8]
-            + self.gate_intercept
-        )  # fmt: skip
+        with np.errstate(over="ignore", invalid="ignore"):
+            logit = _quadratic_logit(self.gate_coef, self.gate_intercept, *XT)
+        if not np.isfinite(logit).all():
+            from planner.inference.gate import gate_features
+
+            gate_features(XT.T, "quadratic")  # raises the named error for inputs too large
+        return logit
 
     def _uses_p(self, XT: np.ndarray) -> np.ndarray:
         """P_P > τ for each column of XT; for 0 < τ < 1 as logit > ln(τ / (1 − τ))."""
@@ -391,13 +416,19 @@ class CompiledNetwork:
         if self.gate_kind == "speed_width":
             logit = v * c[0] + lo * c[1] + hi * c[2] + self.gate_intercept
         else:
-            logit = (
-                v * c[0] + lo * c[1] + hi * c[2]
-                + v * v * c[3] + v * lo * c[4] + v * hi * c[5]
-                + lo * lo * c[6] + lo * hi * c[7] + hi * hi * c[8]
-                + self.gate_intercept
-            )  # fmt: skip
+            logit = _quadratic_logit(c, self.gate_intercept, v, lo, hi)
         return _sigmoid_one(float(logit))
+
+
+def _quadratic_logit(c: np.ndarray, intercept: float, v: Any, lo: Any, hi: Any) -> Any:
+    """A quadratic gate's logit from folded coefficients ``c`` (9,) for the features
+    [V, lo, hi, V², V·lo, V·hi, lo², lo·hi, hi²] (:func:`gate_features`); floats or arrays."""
+    return (
+        v * c[0] + lo * c[1] + hi * c[2]
+        + v * v * c[3] + v * lo * c[4] + v * hi * c[5]
+        + lo * lo * c[6] + lo * hi * c[7] + hi * hi * c[8]
+        + intercept
+    )  # fmt: skip
 
 
 def _gate_parts(gate: Any) -> tuple[str, np.ndarray | None, float, float | None]:
@@ -425,7 +456,7 @@ def compile_planner(planner: Any) -> CompiledNetwork:
         (Wb, bb), (Wp, bp) = head_b[0], planner._heads["p"][0]
         heads = [(np.vstack([Wb, Wp]), np.concatenate([bb, bp]))]
     elif p_kind == "hidden":
-        p_layers = _Layers.of(planner._heads["p"])
+        p_layers = _Layers.of(planner._heads["p"], float64_last=True)
     elif p_kind == "residual":
         layers = list(planner._heads["p"])
         W1, b1 = layers[0]
@@ -433,8 +464,10 @@ def compile_planner(planner: Any) -> CompiledNetwork:
         Wx, b1f = _fold_scaler(W1[:, width:], b1, center, scale)
         # Columns for [h_K; 1; V; lo; hi]: the h weights, the (folded) bias, the folded x weights.
         p_first = np.hstack([W1[:, :width], b1f[:, None], Wx]).astype(BATCH_DTYPE)
+        if len(layers) == 1:  # the first layer is also the last: float64
+            p_first = p_first.astype(np.float64)
         p_first_single = (np.ascontiguousarray(np.hstack([W1[:, :width], Wx]).T), b1f)
-        p_layers = _Layers.of(layers[1:])
+        p_layers = _Layers.of(layers[1:], float64_last=True)
     gate_kind, coef, intercept, constant = ("", None, 0.0, None)
     if p_kind:
         gate_kind, coef, intercept, constant = _gate_parts(planner.gate)

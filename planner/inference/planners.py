@@ -197,7 +197,18 @@ class _PlannerBase:
 
     def plan_batch(self, X: Any) -> np.ndarray:
         """S_x (m), shape (N,), for X of shape (N, 3) [speed m/s, sx_min m, sx_max m]."""
-        return self._net.plan_batch(validated_columns(X))
+        return self._plan_columns(validated_columns(X))
+
+    def _plan_columns(self, XT: np.ndarray) -> np.ndarray:
+        """S_x (m) for validated XT (3, N): the plan-time path, or the float64 reference where
+        it is not finite (inputs so large that float32 overflows)."""
+        sx = self._net.plan_batch(XT)
+        if not np.isfinite(sx).all():
+            return self._reference_details(np.ascontiguousarray(XT.T)).sx
+        return sx
+
+    def _reference_details(self, X: np.ndarray) -> PlanDetails:  # pragma: no cover - overridden
+        raise NotImplementedError
 
     def plan(self, speed: float, sx_min: float, sx_max: float) -> float:
         """S_x (m) for one scenario: speed m/s, feasible range [sx_min, sx_max] m."""
@@ -213,7 +224,13 @@ class _PlannerBase:
             and 0.0 < v < math.inf
             and 0.0 < lo < hi < math.inf
         ):
-            return self._net.plan_one(v, lo, hi)
+            try:
+                sx = self._net.plan_one(v, lo, hi)
+            except OverflowError:  # absurdly large inputs: the reference path clamps instead
+                sx = math.nan
+            if math.isfinite(sx):
+                return sx
+            return float(self._reference_details(np.array([[v, lo, hi]])).sx[0])
         row = []
         for name, value in (("speed", speed), ("sx_min", sx_min), ("sx_max", sx_max)):
             if np.ndim(value) != 0:
@@ -249,7 +266,7 @@ class _PlannerBase:
         """
         single = np.ndim(observation) == 1
         XT = validated_columns(observation_to_si(observation))
-        sx = self._net.plan_batch(XT)
+        sx = self._plan_columns(XT)
         X = XT.T
         action = sx_to_action(sx, X[:, 1], X[:, 2]).astype(np.float32)[:, None]
         return (action[0] if single else action), state
@@ -305,6 +322,14 @@ class SingleHeadPlanner(_PlannerBase):
         XT = validated_columns(X)
         X = XT.T
         raw = self._net.evaluate(XT)[0]
+        if not np.isfinite(raw).all():
+            return self._reference_details(np.ascontiguousarray(X))
+        sx, clamped = _clamp(raw, X)
+        return PlanDetails(sx, raw, clamped, np.full(len(sx), "single"), None)
+
+    def _reference_details(self, X: np.ndarray) -> PlanDetails:
+        """:meth:`plan_details` on the float64 reference path, for validated X (N, 3)."""
+        raw = self.predict_raw(X)
         sx, clamped = _clamp(raw, X)
         return PlanDetails(sx, raw, clamped, np.full(len(sx), "single"), None)
 
@@ -399,6 +424,16 @@ class GatedPlanner(_PlannerBase):
         XT = validated_columns(X)
         X = XT.T
         raw_b, raw_p, prob = self._net.evaluate(XT)
+        if not (np.isfinite(raw_b).all() and np.isfinite(raw_p).all()):
+            return self._reference_details(np.ascontiguousarray(X))
+        return self._details(X, raw_b, raw_p, prob)
+
+    def _reference_details(self, X: np.ndarray) -> PlanDetails:
+        """:meth:`plan_details` on the float64 reference path, for validated X (N, 3)."""
+        raw_b, raw_p = self.head_predictions(X)
+        return self._details(X, raw_b, raw_p, self.gate.probability_of(X))
+
+    def _details(self, X, raw_b, raw_p, prob) -> PlanDetails:
         use_p = prob > self.tau
         raw = np.where(use_p, raw_p, raw_b)
         sx, clamped = _clamp(raw, X)

@@ -8,8 +8,6 @@ has a warm-up and repeats and is reported as min / median / max (:mod:`planner.p
 | ``plan_batch`` on 10,000 off-grid scenarios (and with 1 / 2 BLAS threads) | the efficient batched exhaustive search at 0.1 m, the closed form | ≥ 20× faster than the search and ≤ 60× the closed form |
 | single ``plan()`` p50 / p99 | one efficient exhaustive-search call, the closed form | p50 ≤ 3× the search |
 
-The planning figures are measured twice: on a quiet machine and with another CPU-bound process
-running (:func:`busy_core`); the targets hold for both.
 | ``LaneChange-v0`` synthetic episodes/s | — | ≥ 10,000 |
 | highway ``"predict"`` episodes/s | raw ``highway-fast-v0`` resets/s | ≥ 0.75× |
 | highway ``"simulate"`` episodes/s | the same | report |
@@ -18,6 +16,9 @@ running (:func:`busy_core`); the targets hold for both.
 | training the paper's five models at paper settings (``--training``) | — | ≤ 10 min |
 | fresh process: import + ``load_pretrained`` + first ``plan`` | — | ≤ 0.5 s, no torch / sklearn |
 | peak memory of that process | — | report |
+
+The planning figures are measured twice: on a quiet machine and with another CPU-bound process
+running (:func:`busy_core`); the targets are for both.
 """
 
 from __future__ import annotations
@@ -133,6 +134,8 @@ def _planning_pass(model: Any, X: np.ndarray, a_lim: float, args: PerfArgs) -> d
     speed drifts by tens of percent within a minute, which would otherwise land on one side."""
     from threadpoolctl import threadpool_limits
 
+    from planner.inference import compiled
+
     v, lo, hi = X[:, 0], X[:, 1], X[:, 2]
 
     def batch() -> None:
@@ -148,12 +151,16 @@ def _planning_pass(model: Any, X: np.ndarray, a_lim: float, args: PerfArgs) -> d
     t = measure_interleaved({"plan_batch": (batch, 10), "search": (search, 1),
                              "closed": (closed, 100)}, args.repeat)  # fmt: skip
     per_call = {k: Timing(1, tuple(s / v.n for s in v.seconds)) for k, v in t.items()}
+    # The same batch with the planner's own one-thread limit off, at 1 and at 2 BLAS threads.
     by_threads = {}
-    for n in (1, 2):
-        with threadpool_limits(n, user_api="blas"):
-            by_threads[str(n)] = _timing_row(
-                measure(lambda _: model.plan_batch(X), 10, args.repeat)
-            )
+    compiled.LIMIT_BLAS_THREADS = False
+    try:
+        for n in (1, 2):
+            with threadpool_limits(n, user_api="blas"):
+                timing = measure(lambda _: model.plan_batch(X), 1, args.repeat)
+                by_threads[str(n)] = _timing_row(timing)
+    finally:
+        compiled.LIMIT_BLAS_THREADS = True
 
     # Cycle through the scenarios so that no call is served from a warm cache of the same input.
     rows = [(float(a), float(b), float(c)) for a, b, c in X]

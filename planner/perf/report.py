@@ -32,7 +32,7 @@ def table(r: dict[str, Any]) -> str:
              f"efficient exhaustive 0.1 m: {ms(q['exhaustive_search'])} → **{q['speedup_vs_exhaustive']:.1f}×** "
              f"[{q['speedup_vs_exhaustive_range']['min']:.1f}–{q['speedup_vs_exhaustive_range']['max']:.1f}] faster; "
              f"closed form: {ms(q['closed_form'])} → {q['slowdown_vs_closed_form']:.1f}× slower; "
-             f"with 1 / 2 BLAS threads: {threads['1']['median_s'] * 1e3:.2f} / {threads['2']['median_s'] * 1e3:.2f} ms",
+             f"without its own thread limit, at 1 / 2 BLAS threads: {threads['1']['median_s'] * 1e3:.2f} / {threads['2']['median_s'] * 1e3:.2f} ms",
              f"≥ 20× and ≤ 60×: {ok(q['speedup_vs_exhaustive'] >= 20 and q['slowdown_vs_closed_form'] <= 60)}"),
             (f"single `plan()` ({label})", f"p50 {q['plan_single_us']['p50']:.1f} µs, p99 {q['plan_single_us']['p99']:.1f} µs",
              f"one efficient exhaustive call: p50 {q['exhaustive_single_us']['p50']:.1f} µs → ratio "

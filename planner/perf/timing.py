@@ -10,7 +10,6 @@ from dataclasses import dataclass
 __all__ = [
     "Timing",
     "measure",
-    "per_call_ns",
     "measure_interleaved",
     "paired_ratio",
     "per_call_ns_interleaved",
@@ -56,19 +55,6 @@ def measure(run: Callable[[int], object], n: int, repeat: int = 5, warmup: int =
         run(n)
         seconds.append(time.perf_counter() - t0)
     return Timing(n, tuple(seconds))
-
-
-def per_call_ns(call: Callable[[], object], n: int, warmup: int = 100) -> list[int]:
-    """Individual wall times (ns) of ``n`` calls of ``call()``, after ``warmup`` calls."""
-    for _ in range(warmup):
-        call()
-    out = []
-    clock = time.perf_counter_ns
-    for _ in range(n):
-        t0 = clock()
-        call()
-        out.append(clock() - t0)
-    return out
 
 
 def measure_interleaved(
