@@ -99,8 +99,15 @@ def exhaustive_search(
         ValueError: for invalid arguments, or more than :data:`MAX_CANDIDATES` candidates in a
             scenario (naming ``sx_min``, ``sx_max`` and ``resolution``).
     """
-    res = float(require_positive("resolution", resolution))
-    chunk = require_int("chunk_size", chunk_size, minimum=1)
+    # Plain-float checks for the common case keep a single search free of array overhead.
+    if type(resolution) is float and 0.0 < resolution < math.inf:
+        res = resolution
+    else:
+        res = float(require_positive("resolution", resolution))
+    if type(chunk_size) is int and chunk_size >= 1:
+        chunk = chunk_size
+    else:
+        chunk = require_int("chunk_size", chunk_size, minimum=1)
     case = _scalar_case((speed, sx_min, sx_max, a_lim, sy))
     if case is not None:
         steps = (case[2] - case[1]) / res
