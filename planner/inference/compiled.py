@@ -21,7 +21,8 @@ through a :class:`CompiledNetwork` built with the planner. What it prepares once
 Per call:
 
 - batches run in blocks of :data:`BLOCK_ROWS` rows, which stay in cache, with BLAS limited to
-  one thread for the call (threadpoolctl, imported on the first batch larger than a block): a
+  one thread for the call (threadpoolctl, imported on the first batch larger than a block; the
+  limit is process-wide while the call runs and shared by concurrent calls): a
   product this small gains nothing from a second thread, and when another process keeps the
   other core busy two BLAS threads fight over it (measured here: plan_batch 3–4× slower). The
   element-wise steps (Yeo–Johnson inverse, gate, clamp) run in float64 over the whole batch.
@@ -276,18 +277,18 @@ class CompiledNetwork:
         """``(sx_B, sx_P, P_P)`` before clamping, each (N,) float64, for validated inputs as
         contiguous rows XT (3, N) [V; lo; hi] (:func:`validated_columns`); sx_P and P_P are None
         for a single-head planner."""
-        z, h_all = self._forward(XT)
+        z, zp = self._forward(XT)
         sx_b = self.yj_b.inverse(z[0])
         if not self.p_kind:
             return sx_b, None, None
-        return sx_b, self._p_output(z, h_all, sx_b, XT), self._gate(XT)
+        return sx_b, self._p_output(z, zp, sx_b, XT), self._gate(XT)
 
     def plan_batch(self, XT: np.ndarray) -> np.ndarray:
         """S_x (m), (N,), before the caller's finiteness check and clamped into the range, for
         validated XT (3, N). The gate's choice is "logit > ln(τ / (1 − τ))", the same as
         P_P > τ without the sigmoid; a linear P head's Yeo–Johnson inverse runs only on the rows
         that use it (and the B head's on the others)."""
-        z, h_all = self._forward(XT)
+        z, zp = self._forward(XT)
         lo, hi = XT[1], XT[2]
         if not self.p_kind:
             return np.clip(self.yj_b.inverse(z[0]), lo, hi)
@@ -298,12 +299,12 @@ class CompiledNetwork:
             raw[~use_p] = self.yj_b.inverse(z[0][~use_p])
         else:
             sx_b = self.yj_b.inverse(z[0])
-            raw = np.where(use_p, self._p_output(z, h_all, sx_b, XT), sx_b)
+            raw = np.where(use_p, self._p_output(z, zp, sx_b, XT), sx_b)
         return np.clip(raw, lo, hi)
 
     def _forward(self, XT: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """The heads' outputs z (k, N) float64, and for a hidden or residual P head the columns
-        it reads ([h_K; 1], plus V, lo, hi for residual), from XT (3, N)."""
+        """The last linear layer's outputs z (k, N) float64 (B, or B and a linear P), and a
+        hidden or residual P head's network output (N,) (else None), from XT (3, N)."""
         n = XT.shape[1]
         # Inputs beyond float32's range overflow here; the caller then falls back to float64.
         with _one_blas_thread(n > BLOCK_ROWS), np.errstate(over="ignore", invalid="ignore"):
@@ -326,11 +327,8 @@ class CompiledNetwork:
                 z[:, s:e] = head @ h
                 if h_all is not None:
                     h_all[: width + 1, s:e] = h
-            if h_all is not None:
-                z = (z, self._p_network(h_all, n, block))
-        if isinstance(z, tuple):
-            return z[0], z[1]
-        return z, None
+            zp = None if h_all is None else self._p_network(h_all, n, block)
+        return z, zp
 
     def _p_output(self, z, zp_net, sx_b: np.ndarray, XT: np.ndarray) -> np.ndarray:
         """The P head's S_x (m) before clamping, (N,)."""
@@ -464,8 +462,6 @@ def compile_planner(planner: Any) -> CompiledNetwork:
         Wx, b1f = _fold_scaler(W1[:, width:], b1, center, scale)
         # Columns for [h_K; 1; V; lo; hi]: the h weights, the (folded) bias, the folded x weights.
         p_first = np.hstack([W1[:, :width], b1f[:, None], Wx]).astype(BATCH_DTYPE)
-        if len(layers) == 1:  # the first layer is also the last: float64
-            p_first = p_first.astype(np.float64)
         p_first_single = (np.ascontiguousarray(np.hstack([W1[:, :width], Wx]).T), b1f)
         p_layers = _Layers.of(layers[1:], float64_last=True)
     gate_kind, coef, intercept, constant = ("", None, 0.0, None)

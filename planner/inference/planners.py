@@ -398,7 +398,11 @@ class GatedPlanner(_PlannerBase):
             raise ValueError(f"a {kind} P head needs yj_p, the P domain's Yeo-Johnson transform")
         self._build({"b": 0, "p": 3 if kind == "residual" else 0})
         n_layers = len(self._heads["p"])
-        if (kind == "linear" and n_layers != 1) or (kind == "hidden" and n_layers != 2):
+        if (
+            (kind == "linear" and n_layers != 1)
+            or (kind == "hidden" and n_layers != 2)
+            or (kind == "residual" and n_layers < 2)
+        ):
             raise ValueError(f"a {kind} P head cannot have {n_layers} layers")
 
     def head_predictions(self, X: Any) -> tuple[np.ndarray, np.ndarray]:
