@@ -79,16 +79,32 @@ def test_scalar_exhaustive_search_equals_the_array_path():
             assert float(s1) == sx[i] and bool(o1) == ok[i]
 
 
+def _two_pass_yj_inverse(x, lam):
+    """The Yeo–Johnson inverse as two masked passes, term for term scikit-learn's."""
+    eps = np.spacing(1.0)
+    out = np.zeros_like(x)
+    pos = x >= 0
+    if abs(lam) < eps:
+        out[pos] = np.exp(x[pos]) - 1.0
+    else:
+        out[pos] = np.power(x[pos] * lam + 1.0, 1.0 / lam) - 1.0
+    if abs(lam - 2.0) > eps:
+        out[~pos] = 1.0 - np.power(-(2.0 - lam) * x[~pos] + 1.0, 1.0 / (2.0 - lam))
+    else:
+        out[~pos] = 1.0 - np.exp(-x[~pos])
+    return out
+
+
 @pytest.mark.parametrize("lam", [-0.5, 0.0, 0.3, 1.0, 2.0, 2.18, 3.0])
-def test_fast_yeo_johnson_inverse_is_the_reference_bit_for_bit(lam):
+def test_fast_yeo_johnson_inverse_is_the_two_pass_one_bit_for_bit(lam):
     from planner.inference.scaling import YeoJohnson
 
+    t = YeoJohnson(lam, 1.0, 2.0)
     z = np.random.default_rng(0).normal(0.0, 3.0, 20_000)
-    ref = YeoJohnson(lam, 1.0, 2.0).inverse_transform(z)
-    fast = compiled._YJ(lam, 1.0, 2.0).inverse(z)
-    assert np.array_equal(ref, fast)
-    assert all(compiled._YJ(lam, 1.0, 2.0).inverse_one(float(x)) == pytest.approx(r, rel=1e-12)
-               for x, r in zip(z[:200], ref[:200]))  # fmt: skip
+    fast = t.inverse_transform(z)
+    assert np.array_equal(fast, _two_pass_yj_inverse(t._bounded(z), lam))
+    assert all(t.inverse_one(float(x)) == pytest.approx(r, rel=1e-12)
+               for x, r in zip(z[:200], fast[:200]))  # fmt: skip
 
 
 def _variants():

@@ -45,6 +45,8 @@ from typing import Any
 
 import numpy as np
 
+from planner.inference.gate import sigmoid
+
 __all__ = ["BATCH_DTYPE", "BLOCK_ROWS", "CompiledNetwork", "compile_planner", "validated_columns"]
 
 BATCH_DTYPE = np.float32
@@ -53,57 +55,6 @@ BATCH_DTYPE = np.float32
 BLOCK_ROWS = 384
 """Scenarios per block of a batch (measured fastest on the 2-core build machine, with and without
 a busy second core; docs/performance.md)."""
-
-_EPS = np.spacing(1.0)
-
-
-@dataclass(frozen=True, eq=False)
-class _YJ:
-    """A Yeo–Johnson transform's parameters as plain floats (see :class:`YeoJohnson`)."""
-
-    lam: float
-    mean: float
-    scale: float
-
-    def inverse(self, z: np.ndarray) -> np.ndarray:
-        """:meth:`YeoJohnson.inverse_transform` on a float64 array (same operations)."""
-        raw = z * self.scale + self.mean
-        lam = self.lam
-        if lam < 0:
-            raw = np.minimum(raw, (1.0 - 1e-12) * (-1.0 / lam))
-        if lam > 2:
-            raw = np.maximum(raw, (1.0 - 1e-12) * (1.0 / (2.0 - lam)))
-        if abs(lam) < _EPS or abs(lam - 2.0) <= _EPS:
-            from planner.inference.scaling import _yj_inverse
-
-            return _yj_inverse(raw, lam)
-        # The positive branch for every value at once, then the (usually few) negative ones:
-        # cheaper than _yj_inverse's two masked passes, with the same operations per value.
-        out = np.power(np.maximum(raw, 0.0) * lam + 1.0, 1.0 / lam) - 1.0
-        neg = raw < 0.0
-        if neg.any():
-            out[neg] = 1.0 - np.power(-(2.0 - lam) * raw[neg] + 1.0, 1.0 / (2.0 - lam))
-        return out
-
-    def inverse_one(self, z: float) -> float:
-        raw = z * self.scale + self.mean
-        lam = self.lam
-        if lam < 0:
-            raw = min(raw, (1.0 - 1e-12) * (-1.0 / lam))
-        if lam > 2:
-            raw = max(raw, (1.0 - 1e-12) * (1.0 / (2.0 - lam)))
-        if raw >= 0.0:
-            if abs(lam) < _EPS:
-                return math.exp(raw) - 1.0
-            return (raw * lam + 1.0) ** (1.0 / lam) - 1.0
-        if abs(lam - 2.0) > _EPS:
-            return 1.0 - (-(2.0 - lam) * raw + 1.0) ** (1.0 / (2.0 - lam))
-        return 1.0 - math.exp(-raw)
-
-    def forward(self, y: np.ndarray) -> np.ndarray:
-        from planner.inference.scaling import yeo_johnson_forward
-
-        return (yeo_johnson_forward(y, self.lam) - self.mean) / self.scale
 
 
 def validated_columns(X: Any) -> np.ndarray:
@@ -122,15 +73,6 @@ def validated_columns(X: Any) -> np.ndarray:
     from planner.inference.planners import validate_inputs
 
     return np.ascontiguousarray(validate_inputs(X).T)
-
-
-def _yj(t: Any) -> _YJ | None:
-    return None if t is None else _YJ(t.lambda_, t.mean_, t.scale_)
-
-
-def _sigmoid(logit: np.ndarray) -> np.ndarray:
-    e = np.exp(-np.abs(logit))
-    return np.where(logit >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
 
 
 def _sigmoid_one(logit: float) -> float:
@@ -263,8 +205,8 @@ class CompiledNetwork:
     p_layers: _Layers | None  # hidden P head (on h_K), or residual P head after its first layer
     p_first: np.ndarray | None  # residual: first layer on [h_K, 1, V, lo, hi] (folded)
     p_first_single: tuple[np.ndarray, np.ndarray] | None  # the same as (Wᵀ, b) in float64
-    yj_b: _YJ
-    yj_p: _YJ | None
+    yj_b: Any  # the planner's YeoJohnson transforms (planner.inference.scaling)
+    yj_p: Any
     law: Any
     gate_kind: str  # "", "speed_width", "quadratic" or "constant"
     gate_coef: np.ndarray | None  # folded coefficients of the gate's logit
@@ -278,7 +220,7 @@ class CompiledNetwork:
         contiguous rows XT (3, N) [V; lo; hi] (:func:`validated_columns`); sx_P and P_P are None
         for a single-head planner."""
         z, zp = self._forward(XT)
-        sx_b = self.yj_b.inverse(z[0])
+        sx_b = self.yj_b.inverse_transform(z[0])
         if not self.p_kind:
             return sx_b, None, None
         return sx_b, self._p_output(z, zp, sx_b, XT), self._gate(XT)
@@ -291,14 +233,14 @@ class CompiledNetwork:
         z, zp = self._forward(XT)
         lo, hi = XT[1], XT[2]
         if not self.p_kind:
-            return np.clip(self.yj_b.inverse(z[0]), lo, hi)
+            return np.clip(self.yj_b.inverse_transform(z[0]), lo, hi)
         use_p = self._uses_p(XT)
         if self.p_kind == "linear":  # one Yeo–Johnson inverse per row, not two
             raw = np.empty(len(use_p))
-            raw[use_p] = self.yj_p.inverse(z[1][use_p])
-            raw[~use_p] = self.yj_b.inverse(z[0][~use_p])
+            raw[use_p] = self.yj_p.inverse_transform(z[1][use_p])
+            raw[~use_p] = self.yj_b.inverse_transform(z[0][~use_p])
         else:
-            sx_b = self.yj_b.inverse(z[0])
+            sx_b = self.yj_b.inverse_transform(z[0])
             raw = np.where(use_p, self._p_output(z, zp, sx_b, XT), sx_b)
         return np.clip(raw, lo, hi)
 
@@ -333,13 +275,13 @@ class CompiledNetwork:
     def _p_output(self, z, zp_net, sx_b: np.ndarray, XT: np.ndarray) -> np.ndarray:
         """The P head's S_x (m) before clamping, (N,)."""
         if self.p_kind == "linear":
-            return self.yj_p.inverse(z[1])
+            return self.yj_p.inverse_transform(z[1])
         if self.p_kind == "physics":
             return self.law.sx(XT[0])
         zp = zp_net
         if self.p_kind == "residual":
-            zp = self.yj_p.forward(np.clip(sx_b, XT[1], XT[2])) + zp
-        return self.yj_p.inverse(zp)
+            zp = self.yj_p.transform(np.clip(sx_b, XT[1], XT[2])) + zp
+        return self.yj_p.inverse_transform(zp)
 
     def _p_network(self, h_all: np.ndarray, n: int, block: int) -> np.ndarray:
         """The hidden or residual P head's network output (N,) float64 from the stored columns
@@ -376,7 +318,7 @@ class CompiledNetwork:
         """P_P (N,) from XT (3, N)."""
         if self.gate_kind == "constant":
             return np.full(XT.shape[1], self.gate_constant)
-        return _sigmoid(self._logit(XT))
+        return sigmoid(self._logit(XT))
 
     # ---------------------------------------------------------------- one input
     def plan_one(self, v: float, lo: float, hi: float) -> float:
@@ -403,7 +345,7 @@ class CompiledNetwork:
             zp = float(_run_single(rest, r, False)[0])
             if self.p_kind == "residual":
                 sx_b = min(max(self.yj_b.inverse_one(float(z[0])), lo), hi)
-                zp += float(self.yj_p.forward(np.array([sx_b]))[0])
+                zp += float(self.yj_p.transform(np.array([sx_b]))[0])
             raw = self.yj_p.inverse_one(zp)
         return min(max(raw, lo), hi)
 
@@ -474,8 +416,8 @@ def compile_planner(planner: Any) -> CompiledNetwork:
         p_layers=p_layers,
         p_first=p_first,
         p_first_single=p_first_single,
-        yj_b=_yj(getattr(planner, "yj_b", None) or planner.target),
-        yj_p=_yj(getattr(planner, "yj_p", None)),
+        yj_b=getattr(planner, "yj_b", None) or planner.target,
+        yj_p=getattr(planner, "yj_p", None),
         law=getattr(planner, "law", None),
         gate_kind=gate_kind,
         gate_coef=coef,

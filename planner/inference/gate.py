@@ -34,6 +34,7 @@ __all__ = [
     "SUPPORT_PROBABILITY",
     "LogisticGate",
     "gate_features",
+    "sigmoid",
 ]
 
 GATE_FEATURES = ("speed_width", "quadratic")
@@ -48,6 +49,12 @@ below a quarter of the baseline's (P_P = r / (1 + r) for the density ratio r = 1
 the personal data's support". A density-ratio gate's τ is this value."""
 
 _N_FEATURES = {"speed_width": 2, "quadratic": 9}
+
+
+def sigmoid(logit: np.ndarray) -> np.ndarray:
+    """σ(logit) element-wise, written to avoid overflow in exp for large |logit|."""
+    e = np.exp(-np.abs(logit))
+    return np.where(logit >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
 
 
 def gate_features(X: np.ndarray, kind: str = "speed_width") -> np.ndarray:
@@ -125,10 +132,7 @@ class LogisticGate:
         u = np.asarray(u, dtype=np.float64)
         if self.constant_ is not None:
             return np.full(u.shape[0], float(self.constant_))
-        logit = ((u - self.mean_) / self.scale_) @ self.coef_ + self.intercept_
-        # σ written to avoid overflow in exp for large |logit|.
-        e = np.exp(-np.abs(logit))
-        return np.where(logit >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
+        return sigmoid(((u - self.mean_) / self.scale_) @ self.coef_ + self.intercept_)
 
     def probability_of(self, X: np.ndarray) -> np.ndarray:
         """P_P for inputs X = [speed m/s, sx_min m, sx_max m] of shape (N, 3); shape (N,)."""

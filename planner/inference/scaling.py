@@ -14,6 +14,7 @@ Both are small frozen dataclasses with learned attributes ending in ``_`` and a 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -109,13 +110,29 @@ class YeoJohnson:
         are moved to just inside that bound instead of becoming NaN; the result is then very
         large in magnitude and the planner's clamp to [sx_min, sx_max] takes over.
         """
-        raw = np.asarray(z, dtype=np.float64) * self.scale_ + self.mean_
+        return _yj_inverse(self._bounded(np.asarray(z, dtype=np.float64)), self.lambda_)
+
+    def inverse_one(self, z: float) -> float:
+        """:meth:`inverse_transform` of one value in plain floats (the planners' scalar path)."""
+        raw = self._bounded(z)
+        lam = self.lambda_
+        if raw >= 0.0:
+            if abs(lam) < _EPS:
+                return math.exp(raw) - 1.0
+            return (raw * lam + 1.0) ** (1.0 / lam) - 1.0
+        if abs(lam - 2.0) > _EPS:
+            return 1.0 - (-(2.0 - lam) * raw + 1.0) ** (1.0 / (2.0 - lam))
+        return 1.0 - math.exp(-raw)
+
+    def _bounded(self, z):
+        """z · scale + mean, moved inside the bound of the branch λ limits (array or float)."""
+        raw = z * self.scale_ + self.mean_
         lam = self.lambda_
         if lam < 0:
             raw = np.minimum(raw, (1.0 - 1e-12) * (-1.0 / lam))
         if lam > 2:
             raw = np.maximum(raw, (1.0 - 1e-12) * (1.0 / (2.0 - lam)))
-        return _yj_inverse(raw, lam)
+        return raw
 
     def to_dict(self) -> dict[str, float]:
         return {"lambda": self.lambda_, "mean": self.mean_, "scale": self.scale_}
@@ -141,7 +158,17 @@ def yeo_johnson_forward(y: np.ndarray, lam: float) -> np.ndarray:
 
 
 def _yj_inverse(x: np.ndarray, lam: float) -> np.ndarray:
-    """Inverse of ψ, term for term ``PowerTransformer._yeo_johnson_inverse_transform``."""
+    """Inverse of ψ, term for term ``PowerTransformer._yeo_johnson_inverse_transform``.
+
+    For the common λ (neither 0 nor 2) the positive branch runs on every value at once and the
+    negative one on the (usually few) negative values: the same operations per value as two
+    masked passes, at about half the cost (a test checks it bit for bit against them)."""
+    if abs(lam) >= _EPS and abs(lam - 2.0) > _EPS:
+        out = np.power(np.maximum(x, 0.0) * lam + 1.0, 1.0 / lam) - 1.0
+        neg = x < 0.0
+        if neg.any():
+            out[neg] = 1.0 - np.power(-(2.0 - lam) * x[neg] + 1.0, 1.0 / (2.0 - lam))
+        return out
     out = np.zeros_like(x)
     pos = x >= 0
     if abs(lam) < _EPS:
