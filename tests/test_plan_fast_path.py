@@ -38,7 +38,8 @@ def test_float32_batches_stay_within_a_millimetre_of_float64(name, inputs):
     d = p.plan_details(inputs)
     assert np.abs(d.sx - ref).max() <= TOL_M
     assert np.array_equal(d.head, head)  # the gate (float64) chooses the same head everywhere
-    assert np.array_equal(p.plan_batch(inputs), d.sx)
+    # plan_batch takes the Yeo–Johnson inverse in log form (scaling.log1p_inverse): round-off.
+    assert np.abs(p.plan_batch(inputs) - d.sx).max() <= 1e-9
     # One scenario at a time (the scalar path) agrees too.
     rows = inputs[:: len(inputs) // 300]
     single = np.array([p.plan(*map(float, r)) for r in rows])
@@ -55,6 +56,16 @@ def test_blocks_do_not_change_a_row(name, inputs):
     for n in (1, compiled.BLOCK_ROWS - 1, compiled.BLOCK_ROWS, compiled.BLOCK_ROWS + 1):
         assert np.abs(p.plan_batch(X[:n]) - whole[:n]).max() <= 1e-4
     assert np.abs(p.plan_batch(X[::-1])[::-1] - whole).max() <= 1e-4
+
+
+def test_kept_block_buffers_follow_a_changed_block_size(monkeypatch):
+    p = planner.load_pretrained("planner-pcomf")
+    X = off_grid_scenarios(2_000, 5)
+    want = p.plan_batch(X)
+    for rows in (100, 512, compiled.BLOCK_ROWS):
+        monkeypatch.setattr(compiled, "BLOCK_ROWS", rows)
+        assert np.abs(p.plan_batch(X) - want).max() <= 1e-4
+        assert np.array_equal(p.plan_batch(X), p.plan_batch(X))  # reused buffers: same rows
 
 
 def test_predict_and_plan_accept_numpy_scalars_and_refuse_bad_ones():
@@ -107,6 +118,22 @@ def test_fast_yeo_johnson_inverse_is_the_two_pass_one_bit_for_bit(lam):
                for x, r in zip(z[:200], fast[:200]))  # fmt: skip
 
 
+@pytest.mark.parametrize("lam", [-0.5, 0.3, 1.0, 2.0, 2.18, 3.0])
+def test_log_form_inverse_is_the_inverse_floored_at_zero(lam):
+    from planner.inference.scaling import YeoJohnson, log1p_inverse
+
+    t, u = YeoJohnson(lam, 1.0, 2.0), YeoJohnson(0.4, -0.3, 1.5)
+    z = np.random.default_rng(0).normal(0.0, 3.0, (2, 20_000))
+    z[:, :3] = [-1e300, 1e300, 0.0]  # far past either bound, and S_x = 0
+    coefficients = np.array([t.log1p_coefficients(), u.log1p_coefficients()]).T
+    with np.errstate(over="ignore"):  # S_x beyond float64 is inf in both (the clamp takes it)
+        got = np.expm1(log1p_inverse(z.copy(), coefficients))
+        want = np.maximum(np.vstack([t.inverse_transform(z[0]), u.inverse_transform(z[1])]), 0)
+    assert not np.isnan(got).any()
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    assert YeoJohnson(0.0, 1.0, 2.0).log1p_coefficients() is None
+
+
 def _variants():
     """planner-pcomf rebuilt with every gate and P-head kind the plan-time path handles."""
     import dataclasses
@@ -140,6 +167,9 @@ def _variants():
         "hidden head": dataclasses.replace(p, weights=hidden, p_head="hidden"),
         "physics head": dataclasses.replace(p, weights=no_p, p_head="physics", law=law, yj_p=None),
         "single head": p.baseline_planner(),
+        # λ = 0 has no log form: the power form is used (a λ < 0 P head has one; its bound).
+        "lambda 0 B head": dataclasses.replace(p, yj_b=dataclasses.replace(p.yj_b, lambda_=0.0)),
+        "lambda < 0 P head": dataclasses.replace(p, yj_p=dataclasses.replace(p.yj_p, lambda_=-0.4)),
     }
 
 

@@ -16,7 +16,7 @@ SCRIPTS = sorted(p.stem for p in RESEARCH.glob("*.py"))
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 12
+    assert len(SCRIPTS) == 13
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -156,3 +156,14 @@ def test_vector_env_speed(tmp_path, capsys):
     assert doc["target_met"] is None  # N = 4,096 was not measured
     assert all(r["eps_per_s"] > 0 for r in doc["rows"])
     assert "sb3-native" in capsys.readouterr().out
+
+
+def test_planning_spread(tmp_path, capsys):
+    out = tmp_path / "s.json"
+    argv = ["--runs", "2", "--scenarios", "300", "--single-calls", "20", "--repeat", "1"]
+    assert load_script("planning_spread").main([*argv, "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert len(doc["runs"]) == 2 and set(doc["runs"][0]) == {"quiet", "busy"}
+    s = doc["summary"]["speedup_vs_exhaustive/quiet"]
+    assert s["min"] <= s["median"] <= s["max"] and 0 <= s["met"] <= 2
+    assert "runs meeting the target" in capsys.readouterr().out

@@ -26,6 +26,10 @@ Per call:
   product this small gains nothing from a second thread, and when another process keeps the
   other core busy two BLAS threads fight over it (measured here: plan_batch 3–4× slower). The
   element-wise steps (Yeo–Johnson inverse, gate, clamp) run in float64 over the whole batch.
+  For a B head, or B and a linear P head, the inverse is taken in log form
+  (:func:`planner.inference.scaling.log1p_inverse`): log(1 + S_x) of both heads, the gate's
+  choice row by row, then one ``exp`` per scenario (plan_batch on 10,000 scenarios: 3.43 → 3.08 ms
+  here, interleaved in one process, against boolean-indexed ``power`` passes).
 - a single scenario (``plan``) takes a float64 path on 1-D arrays with the gate and the
   Yeo–Johnson inverse in plain floats, after scalar validation.
 
@@ -40,12 +44,13 @@ import contextlib
 import math
 import threading
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from planner.inference.gate import sigmoid
+from planner.inference.scaling import log1p_inverse
 
 __all__ = ["BATCH_DTYPE", "BLOCK_ROWS", "CompiledNetwork", "compile_planner", "validated_columns"]
 
@@ -138,15 +143,25 @@ def _run_columns(mats: tuple[np.ndarray, ...], h: np.ndarray, bufs: list[tuple])
     return h
 
 
-def _buffers(mats: tuple[np.ndarray, ...], columns: int) -> list[tuple[np.ndarray, ...]]:
-    """Per layer of :func:`_run_columns`: a buffer of ones (width + 1, columns) seen as the
-    output rows (width, columns) and as the next layer's input (width + 1, columns), and the
-    zeros (width, columns) of the ReLU."""
+def _buffers(
+    mats: tuple[np.ndarray, ...], columns: int, input_dtype: Any
+) -> list[tuple[np.ndarray, ...]]:
+    """Per layer of :func:`_run_columns` on inputs of ``input_dtype``: a buffer of ones
+    (width + 1, columns) seen as the output rows (width, columns) and as the next layer's input
+    (width + 1, columns), and the zeros (width, columns) of the ReLU.
+
+    A buffer has the dtype of the layer that reads it (float64 after the last), so that a float32
+    product feeding a float64 layer is widened as the ReLU writes it, not inside the next matrix
+    product (measured: 9 % faster per block than a float32 buffer); the zeros have the product's
+    dtype, so the ReLU reads no mixed inputs."""
     out = []
-    for M in mats:
+    dtype = np.dtype(input_dtype)
+    for i, M in enumerate(mats):
         width = M.shape[0]
-        buf = np.ones((width + 1, columns), dtype=M.dtype)
-        out.append((buf[:width], np.zeros((width, columns), M.dtype), buf))
+        product = np.result_type(M.dtype, dtype)
+        dtype = mats[i + 1].dtype if i + 1 < len(mats) else np.dtype(np.float64)
+        buf = np.ones((width + 1, columns), dtype=dtype)
+        out.append((buf[:width], np.zeros((width, columns), product), buf))
     return out
 
 
@@ -207,12 +222,15 @@ class CompiledNetwork:
     p_first_single: tuple[np.ndarray, np.ndarray] | None  # the same as (Wᵀ, b) in float64
     yj_b: Any  # the planner's YeoJohnson transforms (planner.inference.scaling)
     yj_p: Any
+    yj_log: np.ndarray | None  # (5, k) log1p_coefficients of the heads in z (None: λ = 0)
     law: Any
     gate_kind: str  # "", "speed_width", "quadratic" or "constant"
     gate_coef: np.ndarray | None  # folded coefficients of the gate's logit
     gate_intercept: float
     gate_constant: float | None
     tau: float
+    # Per thread: the buffers of full blocks, made once (_block_buffers).
+    _scratch: threading.local = field(default_factory=threading.local, repr=False)
 
     # ------------------------------------------------------------------ batches
     def evaluate(self, XT: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
@@ -232,6 +250,12 @@ class CompiledNetwork:
         that use it (and the B head's on the others)."""
         z, zp = self._forward(XT)
         lo, hi = XT[1], XT[2]
+        if self.yj_log is not None:  # a B head, or B and a linear P head (module notes)
+            t = log1p_inverse(z, self.yj_log)
+            t = np.where(self._uses_p(XT), t[1], t[0]) if self.p_kind else t[0]
+            np.exp(t, out=t)
+            t -= 1.0
+            return np.clip(t, lo, hi, out=t)
         if not self.p_kind:
             return np.clip(self.yj_b.inverse_transform(z[0]), lo, hi)
         use_p = self._uses_p(XT)
@@ -251,7 +275,7 @@ class CompiledNetwork:
         # Inputs beyond float32's range overflow here; the caller then falls back to float64.
         with _one_blas_thread(n > BLOCK_ROWS), np.errstate(over="ignore", invalid="ignore"):
             block = max(1, min(n, BLOCK_ROWS))  # an empty batch still gets 1-column buffers
-            bufs = _buffers(self.backbone.batch, block)
+            bufs = self._block_buffers("backbone", self.backbone.batch, block, BATCH_DTYPE)
             width = self.backbone.batch[-1].shape[0]  # h_K's width
             xa = np.ones((4, n), dtype=BATCH_DTYPE)
             xa[:3] = XT
@@ -272,6 +296,18 @@ class CompiledNetwork:
             zp = None if h_all is None else self._p_network(h_all, n, block)
         return z, zp
 
+    def _block_buffers(self, key: str, mats: tuple, block: int, dtype: Any) -> list[tuple]:
+        """:func:`_buffers` for ``mats``, kept per thread for full blocks (making them took about
+        0.15 ms of a 10,000-row call); a batch shorter than a block gets its own. Reuse is safe:
+        a layer writes only its output rows, never the row of ones."""
+        if block != BLOCK_ROWS:
+            return _buffers(mats, block, dtype)
+        kept = self._scratch.__dict__
+        bufs = kept.get(key)
+        if bufs is None or bufs[0][0].shape[1] != block:  # BLOCK_ROWS was changed meanwhile
+            bufs = kept[key] = _buffers(mats, block, dtype)
+        return bufs
+
     def _p_output(self, z, zp_net, sx_b: np.ndarray, XT: np.ndarray) -> np.ndarray:
         """The P head's S_x (m) before clamping, (N,)."""
         if self.p_kind == "linear":
@@ -288,7 +324,7 @@ class CompiledNetwork:
         ([h_K; 1], or [h_K; 1; V; lo; hi] for a residual head)."""
         mats = self.p_layers.batch
         relu = (*([self.p_first] if self.p_first is not None else []), *mats[:-1])
-        bufs = _buffers(relu, block)
+        bufs = self._block_buffers("p", relu, block, h_all.dtype)
         out = np.empty(n)
         for s in range(0, n, block):
             e = min(n, s + block)
@@ -406,6 +442,13 @@ def compile_planner(planner: Any) -> CompiledNetwork:
         p_first = np.hstack([W1[:, :width], b1f[:, None], Wx]).astype(BATCH_DTYPE)
         p_first_single = (np.ascontiguousarray(np.hstack([W1[:, :width], Wx]).T), b1f)
         p_layers = _Layers.of(layers[1:], float64_last=True)
+    yj_b = getattr(planner, "yj_b", None) or planner.target
+    yj_p = getattr(planner, "yj_p", None)
+    yj_log = None
+    if p_kind in ("", "linear"):
+        parts = [t.log1p_coefficients() for t in ((yj_b, yj_p) if p_kind else (yj_b,))]
+        if None not in parts:
+            yj_log = np.array(parts).T.copy()
     gate_kind, coef, intercept, constant = ("", None, 0.0, None)
     if p_kind:
         gate_kind, coef, intercept, constant = _gate_parts(planner.gate)
@@ -416,8 +459,9 @@ def compile_planner(planner: Any) -> CompiledNetwork:
         p_layers=p_layers,
         p_first=p_first,
         p_first_single=p_first_single,
-        yj_b=getattr(planner, "yj_b", None) or planner.target,
-        yj_p=getattr(planner, "yj_p", None),
+        yj_b=yj_b,
+        yj_p=yj_p,
+        yj_log=yj_log,
         law=getattr(planner, "law", None),
         gate_kind=gate_kind,
         gate_coef=coef,

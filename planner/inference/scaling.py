@@ -22,7 +22,7 @@ import numpy as np
 
 from lc_env.validation import as_float_array, as_float_vector
 
-__all__ = ["RobustScaler", "YeoJohnson", "yeo_johnson_forward"]
+__all__ = ["RobustScaler", "YeoJohnson", "log1p_inverse", "yeo_johnson_forward"]
 
 _EPS = np.spacing(1.0)
 
@@ -124,6 +124,22 @@ class YeoJohnson:
             return 1.0 - (-(2.0 - lam) * raw + 1.0) ** (1.0 / (2.0 - lam))
         return 1.0 - math.exp(-raw)
 
+    def log1p_coefficients(self) -> tuple[float, float, float, float, float] | None:
+        """``(a, b, u_min, u_max, 1/λ)`` of :func:`log1p_inverse`, or None for λ = 0.
+
+        On the positive branch (S_x ≥ 0) the inverse is S_x = u^(1/λ) − 1 with
+        u = (z · scale + mean) · λ + 1 = z · a + b. [u_min, u_max] is [1, ∞) for λ > 0 and
+        [≈1e-12, 1] for λ < 0: u = 1 is S_x = 0, and the lower end is u at the bound of
+        :meth:`inverse_transform` for λ < 0 (z · scale + mean ≤ (1 − 1e-12) · (−1/λ)), computed
+        as it computes it."""
+        lam = self.lambda_
+        if abs(lam) < _EPS:
+            return None
+        a, b = self.scale_ * lam, self.mean_ * lam + 1.0
+        if lam > 0:
+            return a, b, 1.0, math.inf, 1.0 / lam
+        return a, b, (1.0 - 1e-12) * (-1.0 / lam) * lam + 1.0, 1.0, 1.0 / lam
+
     def _bounded(self, z):
         """z · scale + mean, moved inside the bound of the branch λ limits (array or float)."""
         raw = z * self.scale_ + self.mean_
@@ -140,6 +156,26 @@ class YeoJohnson:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> YeoJohnson:
         return cls(float(d["lambda"]), float(d["mean"]), float(d["scale"]))
+
+
+def log1p_inverse(z: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
+    """log(1 + max(S_x, 0)) of several transforms at once, in place of ``z`` (k, N) float64.
+
+    Row i of ``z`` holds standardised values of the transform whose
+    :meth:`YeoJohnson.log1p_coefficients` are column i of ``coefficients`` (5, k).
+    exp of the result, minus 1, is ``max(inverse_transform(z_i), 0)`` to float64 round-off:
+    values on the negative branch (S_x < 0) come out as 0, which a caller that then clamps into a
+    positive [sx_min, sx_max] maps to the same S_x. Computed as log(u) / λ, so that a caller
+    choosing between heads row by row needs one ``exp`` per scenario, not one ``power`` per head
+    (on float64, numpy's ``power`` took 71 µs per 10,000 values here, ``log`` and ``exp``
+    together 46 µs)."""
+    a, b, u_min, u_max, inv_lam = (c[:, None] for c in coefficients)
+    z *= a
+    z += b
+    np.clip(z, u_min, u_max, out=z)
+    np.log(z, out=z)
+    z *= inv_lam
+    return z
 
 
 def yeo_johnson_forward(y: np.ndarray, lam: float) -> np.ndarray:
