@@ -230,14 +230,16 @@ def load_pretrained(name: str) -> Policy:
     return load(e.path)
 
 
-_ARTIFACT_FILES = ("planner.json", "agent.json", "model.zip")
+_ARTIFACT_FILES = ("planner.json", "agent.json", "policy.safetensors", "model.zip")
 """Files that name their artifact directory when given instead of it."""
 
 
 def load(path: str | os.PathLike[str]) -> Policy:
     """Load the artifact at ``path``: a directory written by ``planner.save`` / ``lc-planner
     train`` (``planner.json``) or by ``lc-planner train-agent`` (``agent.json``), or its
-    ``planner.json``, ``agent.json`` or ``model.zip``."""
+    ``planner.json``, ``agent.json`` or ``policy.safetensors``. Nothing is unpickled: an agent
+    directory of format version 1 (SB3's ``model.zip``) is refused with a ``ValueError`` that
+    names the explicit import."""
     p = Path(path)
     if p.is_file() and p.name in _ARTIFACT_FILES:
         p = p.parent

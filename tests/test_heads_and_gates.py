@@ -316,7 +316,10 @@ def test_physics_head_in_a_gated_planner(tiny_stage1, splits, tmp_path):
     rule = optimal_sx(X[:, 0], X[:, 1], X[:, 2], 0.06 * G)
     np.testing.assert_allclose(again.plan_batch(X), rule, atol=1e-6)
     slow = synthetic_scenarios(300, (20, 40), seed=13)
-    np.testing.assert_array_equal(again.plan_batch(slow), tiny_stage1.plan_batch(slow))
+    # The B head alone (round-off apart: a single-head planner takes its inverse in log form).
+    np.testing.assert_allclose(
+        again.plan_batch(slow), tiny_stage1.plan_batch(slow), rtol=0, atol=1e-9
+    )
 
 
 def test_gated_planner_refuses_an_inconsistent_head(tiny_plus):

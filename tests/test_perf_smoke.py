@@ -23,6 +23,21 @@ def test_perf_harness_runs_on_tiny_sizes(tmp_path, capsys):
         assert row in text
 
 
-def test_perf_bad_repeat(capsys):
-    assert main(["perf", "--quick", "--repeat", "0", "--json", ""]) == 2
+def test_perf_bad_repeat(capsys, tmp_path):
+    assert main(["perf", "--quick", "--repeat", "0", "--json", str(tmp_path / "p.json")]) == 2
     assert "repeat" in capsys.readouterr().err
+    assert not (tmp_path / "p.json").exists()
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [(["--json", ""], "--json must be a file path"),
+     (["--model", "sb3-comfort"], "is an SB3 agent"),
+     (["--model", "no-such-planner"], "model must be a shipped or registered planner")],
+)  # fmt: skip
+def test_perf_refuses_what_it_cannot_measure_in_one_line(capsys, tmp_path, argv, needle):
+    full = ["perf", "--quick", "--json", str(tmp_path / "p.json"), *argv]
+    assert main(full) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+    assert list(tmp_path.iterdir()) == []

@@ -27,7 +27,8 @@ def test_output_always_inside_range(which, tiny_stage1, tiny_gated):
     assert ((d.sx >= X[:, 1]) & (d.sx <= X[:, 2])).all()
     assert np.array_equal(d.clamped, (d.sx_raw < X[:, 1]) | (d.sx_raw > X[:, 2]))
     assert np.array_equal(d.sx, np.clip(d.sx_raw, X[:, 1], X[:, 2]))
-    assert np.array_equal(p.plan_batch(X), d.sx)
+    # plan_batch takes the Yeo–Johnson inverse in log form, plan_details the power form.
+    np.testing.assert_allclose(p.plan_batch(X), d.sx, rtol=0, atol=1e-9)
     # plan() takes the float64 scalar path, plan_batch float32 blocks: equal to well under 1 mm.
     assert p.plan(*X[0]) == pytest.approx(d.sx[0], abs=1e-3)
 

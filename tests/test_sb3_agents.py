@@ -81,20 +81,25 @@ def test_artifact_round_trip_and_checks(tmp_path):
     out = tmp_path / "agent"
     result = train(Args(profile="comfort", algo="ppo", out=str(out), **TINY))
     assert {p.name for p in out.iterdir() if not p.name.startswith(".")} == {
-        "model.zip",
+        "policy.safetensors",
         "agent.json",
     }
-    assert (out / "model.zip").stat().st_size < 300_000
+    assert (out / "policy.safetensors").stat().st_size < 100_000
     model = load_agent(out)
     obs = X_SMALL.astype(np.float32)
     np.testing.assert_array_equal(model.predict(obs)[0], result.model.predict(obs)[0])
     meta = agent_metadata(out)
     assert meta["algo"] == "ppo" and meta["profile"] == "comfort"
-    # A corrupted model file is caught by the checksum, not by unpickling it.
-    blob = bytearray((out / "model.zip").read_bytes())
+    assert meta["architecture"]["net_arch"] == [16, 16]
+    assert meta["architecture"]["activation"] == "Tanh"  # SB3's PPO default, stored by name
+    # A corrupted weights file is caught by the checksum before it is parsed.
+    blob = bytearray((out / "policy.safetensors").read_bytes())
     blob[100] ^= 0xFF
-    (out / "model.zip").write_bytes(bytes(blob))
+    (out / "policy.safetensors").write_bytes(bytes(blob))
     with pytest.raises(ValueError, match="checksum mismatch"):
+        load_agent(out)
+    (out / "policy.safetensors").write_bytes(bytes(blob) + b"x")
+    with pytest.raises(ValueError, match="but the artifact lists"):
         load_agent(out)
     meta_json = json.loads((out / "agent.json").read_text())
     meta_json["format_version"] = 99
@@ -103,8 +108,8 @@ def test_artifact_round_trip_and_checks(tmp_path):
         load_agent(out)
     with pytest.raises(ValueError, match="no agent artifact"):
         load_agent(tmp_path / "missing")
-    meta_json["format_version"] = 1
-    meta_json["model"]["file"] = "../elsewhere/model.zip"
+    meta_json["format_version"] = 2
+    meta_json["weights"]["file"] = "../elsewhere/policy.safetensors"
     (out / "agent.json").write_text(json.dumps(meta_json))
     with pytest.raises(ValueError, match="bare file name"):
         load_agent(out)

@@ -49,7 +49,7 @@ def measure(paths: list[Path]) -> list[dict]:
                 "timesteps": m["args"]["timesteps"],
                 "seed": m["args"]["seed"],
                 "train_time_s": m["train_time_s"],
-                "model_kB": (Path(meta["path"]) / meta["model"]["file"]).stat().st_size / 1000,
+                "weights_kB": (Path(meta["path"]) / meta["weights"]["file"]).stat().st_size / 1000,
                 **y,
                 "learning_curve": m["learning_curve"],
             }
@@ -60,14 +60,14 @@ def measure(paths: list[Path]) -> list[dict]:
 def markdown(rows: list[dict]) -> str:
     head = (
         "| agent | algo | steps | train time s | mean \\|S_x − S_x*\\| m | median / p95 m "
-        "| mean reward | oracle mean reward | violations (> 5 %) | model kB |\n"
+        "| mean reward | oracle mean reward | violations (> 5 %) | weights kB |\n"
         "|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = [
         f"| `{r['name']}` | {r['algo'].upper()} | {r['timesteps']} | {r['train_time_s']:.0f} "
         f"| {r['mean_abs_sx_error']:.2f} | {r['median_abs_sx_error']:.2f} / "
         f"{r['p95_abs_sx_error']:.2f} | {r['mean_reward']:.4f} | {r['oracle_mean_reward']:.4f} "
-        f"| {r['violation_rate']:.1%} ({r['violation_rate_5pct']:.1%}) | {r['model_kB']:.0f} |"
+        f"| {r['violation_rate']:.1%} ({r['violation_rate_5pct']:.1%}) | {r['weights_kB']:.0f} |"
         for r in rows
     ]
     return head + "\n".join(lines) + "\n"

@@ -37,6 +37,8 @@ def run(args: argparse.Namespace) -> int:
     from planner.perf.report import report
 
     for flag, path in (("--json", args.json), ("--markdown", args.markdown)):
+        if path is not None and not path.strip():
+            raise ValueError(f"{flag} must be a file path, got {path!r}")
         if path:
             check_output_path(flag, path, "file")
     kw = {"training": args.training, "model": args.model}

@@ -22,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Train an SB3 agent on LaneChange-v0 with vectorised Monitor-wrapped environments, "
             "an evaluation callback keeping the best model, a progress bar and optional "
             "TensorBoard logging; measure it on the 2,000-scenario yardstick and write "
-            "model.zip + agent.json to --out (default: models/sb3-<profile>). The shipped "
+            "policy.safetensors + agent.json to --out (default: models/sb3-<profile>). The shipped "
             "agents are `--profile P --out planner/pretrained/sb3-P` with the defaults."
         ),
     )

@@ -26,9 +26,9 @@ Per call:
   product this small gains nothing from a second thread, and when another process keeps the
   other core busy two BLAS threads fight over it (measured here: plan_batch 3–4× slower). The
   element-wise steps (Yeo–Johnson inverse, gate, clamp) run in float64 over the whole batch.
-  For a B head, or B and a linear P head, the inverse is taken in log form
-  (:func:`planner.inference.scaling.log1p_inverse`): log(1 + S_x) of both heads, the gate's
-  choice row by row, then one ``exp`` per scenario (plan_batch on 10,000 scenarios: 3.43 → 3.08 ms
+  The heads of the last linear layer (B, or B and a linear P) take the inverse in log form
+  (:func:`planner.inference.scaling.log1p_inverse`): log(1 + S_x) of both, the gate's choice
+  row by row, then one ``exp`` per scenario (plan_batch on 10,000 scenarios: 3.43 → 3.08 ms
   here, interleaved in one process, against boolean-indexed ``power`` passes).
 - a single scenario (``plan``) takes a float64 path on 1-D arrays with the gate and the
   Yeo–Johnson inverse in plain floats, after scalar validation.
@@ -222,7 +222,7 @@ class CompiledNetwork:
     p_first_single: tuple[np.ndarray, np.ndarray] | None  # the same as (Wᵀ, b) in float64
     yj_b: Any  # the planner's YeoJohnson transforms (planner.inference.scaling)
     yj_p: Any
-    yj_log: np.ndarray | None  # (5, k) log1p_coefficients of the heads in z (None: λ = 0)
+    yj_log: np.ndarray | None  # (5, k) log1p_coefficients of the k rows of z (None: a λ = 0)
     law: Any
     gate_kind: str  # "", "speed_width", "quadratic" or "constant"
     gate_coef: np.ndarray | None  # folded coefficients of the gate's logit
@@ -246,15 +246,20 @@ class CompiledNetwork:
     def plan_batch(self, XT: np.ndarray) -> np.ndarray:
         """S_x (m), (N,), before the caller's finiteness check and clamped into the range, for
         validated XT (3, N). The gate's choice is "logit > ln(τ / (1 − τ))", the same as
-        P_P > τ without the sigmoid; a linear P head's Yeo–Johnson inverse runs only on the rows
-        that use it (and the B head's on the others)."""
+        P_P > τ without the sigmoid. The heads in z (B, and a linear P) take the log-form
+        inverse (module notes), so a B row equals the base planner's S_x bit for bit whatever
+        the P head's kind; with λ = 0 (no log form) each row takes one masked ``power`` pass."""
         z, zp = self._forward(XT)
         lo, hi = XT[1], XT[2]
-        if self.yj_log is not None:  # a B head, or B and a linear P head (module notes)
-            t = log1p_inverse(z, self.yj_log)
-            t = np.where(self._uses_p(XT), t[1], t[0]) if self.p_kind else t[0]
+        if self.yj_log is not None:
+            linear = self.p_kind == "linear"
+            use_p = self._uses_p(XT) if self.p_kind else None
+            t = log1p_inverse(z, self.yj_log)  # z is overwritten: a linear P head is read here
+            t = np.where(use_p, t[1], t[0]) if linear else t[0]
             np.exp(t, out=t)
-            t -= 1.0
+            t -= 1.0  # S_x of the chosen linear head, or of B (negative S_x floored at 0)
+            if self.p_kind and not linear:
+                t = np.where(use_p, self._p_output(None, zp, t, XT), t)
             return np.clip(t, lo, hi, out=t)
         if not self.p_kind:
             return np.clip(self.yj_b.inverse_transform(z[0]), lo, hi)
@@ -444,11 +449,8 @@ def compile_planner(planner: Any) -> CompiledNetwork:
         p_layers = _Layers.of(layers[1:], float64_last=True)
     yj_b = getattr(planner, "yj_b", None) or planner.target
     yj_p = getattr(planner, "yj_p", None)
-    yj_log = None
-    if p_kind in ("", "linear"):
-        parts = [t.log1p_coefficients() for t in ((yj_b, yj_p) if p_kind else (yj_b,))]
-        if None not in parts:
-            yj_log = np.array(parts).T.copy()
+    parts = [t.log1p_coefficients() for t in ((yj_b, yj_p) if p_kind == "linear" else (yj_b,))]
+    yj_log = None if None in parts else np.array(parts).T.copy()  # one column per row of z
     gate_kind, coef, intercept, constant = ("", None, 0.0, None)
     if p_kind:
         gate_kind, coef, intercept, constant = _gate_parts(planner.gate)

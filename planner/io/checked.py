@@ -16,7 +16,14 @@ from collections.abc import Collection, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["sha256_hex", "read_document", "listed_path", "read_listed_file", "reading_artifact"]
+__all__ = [
+    "MAX_PAYLOAD_BYTES",
+    "sha256_hex",
+    "read_document",
+    "listed_path",
+    "read_listed_file",
+    "reading_artifact",
+]
 
 
 def sha256_hex(data: bytes) -> str:
@@ -32,6 +39,8 @@ def read_document(path: Path, fmt: str, version: int | Collection[int]) -> dict[
         meta = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ValueError(f"{path}: corrupted or truncated JSON ({exc})") from None
+    except RecursionError:  # json.loads recurses once per nesting level
+        raise ValueError(f"{path}: JSON nested too deeply to be an artifact") from None
     if not isinstance(meta, dict) or meta.get("format") != fmt:
         raise ValueError(f"{path}: not a {fmt} artifact")
     found = meta.get("format_version")
@@ -44,24 +53,47 @@ def read_document(path: Path, fmt: str, version: int | Collection[int]) -> dict[
     return meta
 
 
+MAX_PAYLOAD_BYTES = 256 * 2**20
+"""Largest payload file read (256 MiB; a shipped model's is under 0.3 MB): checked before
+reading, so a listed file that is huge (or a device) is never read whole."""
+
+
 def listed_path(directory: Path, entry: Mapping[str, Any], role: str) -> Path:
-    """The payload file ``entry["file"]`` of ``directory``: a bare name, present on disk."""
+    """The payload file ``entry["file"]`` of ``directory``: a bare name of a regular file that
+    is present on disk and is not a symbolic link (which could point anywhere)."""
     name = entry["file"]
     # The payload must sit inside the artifact: a bare file name, never a path elsewhere.
-    if not isinstance(name, str) or not name or Path(name).name != name:
+    if not isinstance(name, str) or not name or Path(name).name != name or name in (".", ".."):
         raise ValueError(f"{role} file must be a bare file name, got {name!r}")
     path = directory / name
-    if not path.is_file():
+    if path.is_symlink():
+        raise ValueError(
+            f"{path}: the {role} file is a symbolic link; artifacts hold regular files"
+        )
+    if not path.exists():
         raise ValueError(f"{str(directory)!r}: {role} file {name!r} is missing")
+    if not path.is_file():
+        raise ValueError(f"{path}: the {role} file is not a regular file")
     return path
 
 
-def read_listed_file(directory: Path, entry: Mapping[str, Any], role: str) -> bytes:
-    """The bytes of the payload file of ``entry`` (``{"file": name, "sha256": hex}``), after
-    :func:`listed_path` and a checksum comparison."""
+def read_listed_file(
+    directory: Path, entry: Mapping[str, Any], role: str, max_bytes: int = MAX_PAYLOAD_BYTES
+) -> bytes:
+    """The bytes of the payload file of ``entry`` (``{"file": name, "sha256": hex}``, and
+    ``"size"`` in bytes where the artifact lists it), after :func:`listed_path`, a size check
+    (the listed size, and at most ``max_bytes``) before reading, and a checksum comparison."""
     path = listed_path(directory, entry, role)
+    size = path.stat().st_size
+    listed = entry.get("size")
+    if listed is not None and (isinstance(listed, bool) or not isinstance(listed, int)):
+        raise ValueError(f"{role} size must be an integer number of bytes, got {listed!r}")
+    if listed is not None and size != listed:
+        raise ValueError(f"{path}: {size} bytes, but the artifact lists {listed}")
+    if size > max_bytes:
+        raise ValueError(f"{path}: {size} bytes, more than the {max_bytes} a {role} file may have")
     data = path.read_bytes()
-    if sha256_hex(data) != entry["sha256"]:
+    if len(data) != size or sha256_hex(data) != entry["sha256"]:
         raise ValueError(
             f"{path}: checksum mismatch (the {role} file is truncated, corrupted or from another "
             "artifact)"

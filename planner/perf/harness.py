@@ -41,7 +41,7 @@ import numpy as np
 from lc_env.constants import DEFAULT_LANE_WIDTH, REPRESENTATIVE_CASE
 from lc_env.optimum import optimal_sx_one
 from lc_env.validation import require_int
-from planner.catalog import load_pretrained
+from planner.catalog import resolve_planner
 from planner.datasets import off_grid_scenarios
 from planner.oracle import exhaustive_search, optimal_sx
 from planner.perf.env_speed import (
@@ -92,6 +92,17 @@ class PerfArgs:
         for name in ("scenarios", "single_calls", "synthetic_episodes", "highway_episodes",
                      "simulate_episodes", "vector_steps", "repeat"):  # fmt: skip
             require_int(name, getattr(self, name), minimum=1)
+        from planner.catalog import SHIPPED, available_pretrained
+
+        names = available_pretrained()
+        if not isinstance(self.model, str) or self.model not in names:
+            raise ValueError(f"model must be a shipped or registered planner, got {self.model!r}")
+        if self.model in SHIPPED and SHIPPED[self.model].kind == "sb3":
+            planners = ", ".join(n for n in names if n not in SHIPPED or SHIPPED[n].kind != "sb3")
+            raise ValueError(
+                f"model: {self.model!r} is an SB3 agent; the harness measures MLP planners "
+                f"({planners})"
+            )
 
     @classmethod
     def quick(cls, **kw: Any) -> PerfArgs:
@@ -200,7 +211,7 @@ def measure_planning(args: PerfArgs) -> dict[str, Any]:
     """``plan_batch`` vs the efficient batched exhaustive search and the closed form (with 1 and
     2 BLAS threads), single ``plan()`` vs one efficient search and the closed form; on a quiet
     machine and with another CPU-bound process running (:func:`busy_core`)."""
-    model = load_pretrained(args.model)
+    model = resolve_planner(args.model, "model")  # a registered directory may hold an agent
     a_lim = float(model.metadata.get("a_lim") or 0.03 * 9.81)
     X = off_grid_scenarios(args.scenarios, args.seed)
     out: dict[str, Any] = {"model": args.model, "scenarios": int(len(X)), "a_lim": a_lim}
