@@ -269,8 +269,14 @@ def resolve_planner(spec: Any, what: str = "base") -> GatedPlanner | SingleHeadP
             f"{what} must be a planner name, a path or a planner, got {type(spec).__name__}"
         )
     if isinstance(spec, str) and spec in available_pretrained():
+        if spec in SHIPPED and SHIPPED[spec].kind == "sb3":  # said before torch is imported
+            raise ValueError(f"{what}: {spec!r} is an SB3 agent, not an MLP planner")
         model = load_pretrained(spec)
     elif Path(spec).exists():
+        p = Path(spec)
+        p = p.parent if p.is_file() and p.name in _ARTIFACT_FILES else p
+        if (p / "agent.json").is_file() and not (p / "planner.json").is_file():
+            raise ValueError(f"{what}: {str(spec)!r} is an SB3 agent, not an MLP planner")
         model = load(spec)
     else:
         raise ValueError(

@@ -10,6 +10,7 @@ import base64
 import json
 import os
 import pickle
+import re
 import zipfile
 
 import numpy as np
@@ -25,7 +26,7 @@ from planner.agents.artifact import (  # noqa: E402
 )
 from planner.catalog import PRETRAINED_DIR, register_pretrained, unregister_pretrained  # noqa: E402
 from planner.cli import main  # noqa: E402
-from planner.io import sha256_hex  # noqa: E402
+from planner.io import sha256_hex, write_manifest  # noqa: E402
 from planner.personalization.synthetic import synthetic_driver  # noqa: E402
 
 
@@ -85,7 +86,7 @@ def test_a_pickle_payload_runs_through_no_loading_entry_point(tmp_path, capsys):
     for argv in (argv_plan, argv_pers):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and "never loaded implicitly" in err[0], err
+        assert len(err) == 1 and re.search("never loaded implicitly|is an SB3 agent", err[0]), err
     assert not marker.exists()
     assert not (tmp_path / "p").exists()
     # The explicit import is what runs it: the payload is live.
@@ -106,9 +107,22 @@ def agent_copy(tmp_path):
 
 
 def _edit(directory, change):
+    """Change agent.json and rewrite the manifest, as someone who means it would."""
     meta = json.loads((directory / "agent.json").read_text())
     change(meta)
     (directory / "agent.json").write_text(json.dumps(meta))
+    write_manifest(directory, ("agent.json", WEIGHTS_FILE))
+
+
+def test_an_edit_without_a_new_manifest_is_caught(agent_copy):
+    meta = json.loads((agent_copy / "agent.json").read_text())
+    meta["metadata"]["name"] = "renamed"
+    (agent_copy / "agent.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match="agent.json: .* bytes, but the artifact lists|checksum"):
+        load_agent(agent_copy)
+    (agent_copy / "manifest.json").unlink()
+    with pytest.raises(ValueError, match="manifest.json is missing"):
+        load_agent(agent_copy)
 
 
 @pytest.mark.parametrize(
@@ -116,14 +130,16 @@ def _edit(directory, change):
     [
         (lambda m: m["architecture"].update(activation="system"), "activation must be one of"),
         (lambda m: m["architecture"]["features_extractor"].update({"class": "os.system"}),
-         "features_extractor must name one of"),
+         "features_extractor must be"),
         (lambda m: m["architecture"].update(net_arch=[10**9]), "widths must be integers"),
         (lambda m: m["architecture"].update(net_arch=[64, True]), "widths must be integers"),
-        (lambda m: m["architecture"].update(evil=1), "unknown fields"),
-        (lambda m: m["architecture"]["observation_space"].update(low=[0, 0, "x"]), "3 numbers"),
+        (lambda m: m["architecture"].update(evil=1), "does not take"),
+        (lambda m: m["architecture"]["observation_space"].update(low=[0, 0, "x"]), "must be a number"),
         (lambda m: m["architecture"]["action_space"].update(high=[-2.0]), "low < high"),
-        (lambda m: m["weights"].update(size=True), "size must be an integer"),
-        (lambda m: m["weights"].update(size=10**12), "but the artifact lists"),
+        (lambda m: m["weights"].update(size=True), "size or checksum differs"),
+        (lambda m: m["weights"].update(size=10**12), "size or checksum differs"),
+        (lambda m: m["weights"].update(file="agent.json"), "not a safetensors file|differs"),
+        (lambda m: m["weights"].update(file="other.safetensors"), "not in manifest.json"),
         (lambda m: m.update(algo="dqn"), "algo must be one of"),
         (lambda m: m.pop("architecture"), "malformed artifact"),
         (lambda m: m["architecture"].update(net_arch=[32, 32]), "do not fit|needs float32"),
@@ -153,9 +169,9 @@ def _rewrite_weights(directory, mutate):
         (lambda t: t.update({"actor.mu.0.bias": t["actor.mu.0.bias"].astype(np.float16)}),
          "float16"),
         (lambda t: t.update({"actor.mu.0.bias": t["actor.mu.0.bias"][:3].copy()}), r"\(3,\)"),
-        (lambda t: t["actor.mu.0.bias"].__setitem__(0, np.nan), "NaN or inf"),
+        (lambda t: t["actor.mu.0.bias"].__setitem__(0, np.nan), "bad values"),
         (lambda t: t.update({"actor.features_extractor.clip": np.array(-1.0, np.float32)}),
-         "must be > 0"),
+         "bad values"),
     ],
 )  # fmt: skip
 def test_weights_are_checked_against_the_architecture(agent_copy, mutate, needle):
@@ -179,17 +195,64 @@ def test_weights_that_are_links_or_not_files_are_refused(agent_copy, tmp_path):
     os.replace(outside, weights)
     assert load_agent(agent_copy).name == "sb3-comfort"
     (agent_copy / "agent.json").write_text("[" * 200_000 + "]" * 200_000)
+    write_manifest(agent_copy, ("agent.json", WEIGHTS_FILE))
     with pytest.raises(ValueError, match="nested too deeply"):
+        load_agent(agent_copy)
+    (agent_copy / "agent.json").write_text('{"format": "lc-planner/sb3-agent", "x": NaN}')
+    write_manifest(agent_copy, ("agent.json", WEIGHTS_FILE))
+    with pytest.raises(ValueError, match="not strict JSON"):
         load_agent(agent_copy)
 
 
-def test_loading_does_not_reseed_the_callers_generators(agent_copy):
-    # SB3's seed=... reseeds numpy's legacy global generator, the one a user's script may use.
+def test_loading_leaves_the_callers_generators_and_dtype_alone(agent_copy):
+    # SB3's seed=... reseeds numpy's legacy global generator, the one a user's script may use,
+    # and building a network draws from torch's.
     import torch
 
     np.random.seed(123)  # noqa: NPY002
     torch.manual_seed(123)
-    load_agent(agent_copy)
-    after = np.random.random()  # noqa: NPY002
+    want = load_agent(agent_copy).predict(np.array([[25.0, 40.0, 180.0]], np.float32))[0]
+    after = np.random.random(), float(torch.rand(1))  # noqa: NPY002
     np.random.seed(123)  # noqa: NPY002
-    assert after == np.random.random()  # noqa: NPY002  (neither reseeded nor drawn from)
+    torch.manual_seed(123)
+    assert after == (np.random.random(), float(torch.rand(1)))  # noqa: NPY002
+    default = torch.get_default_dtype()
+    torch.set_default_dtype(torch.float64)
+    try:
+        got = load_agent(agent_copy).predict(np.array([[25.0, 40.0, 180.0]], np.float32))[0]
+    finally:
+        torch.set_default_dtype(default)
+    np.testing.assert_array_equal(got, want)
+
+
+def test_an_architecture_too_large_for_its_weights_is_refused_before_it_is_built(agent_copy):
+    # 16 layers of 4,096 with 10 critics would take about 22 GB to build.
+    _edit(agent_copy, lambda m: m["architecture"].update(net_arch=[4096] * 16, n_critics=10))
+    with pytest.raises(ValueError, match="implies at least .* parameters"):
+        load_agent(agent_copy)
+
+
+@pytest.mark.parametrize(
+    "change, needle",
+    [
+        (lambda m: m.update(metadata=[1]), "metadata must be an object"),
+        (lambda m: m["architecture"]["observation_space"].update(high=[10**400] * 3),
+         "must be a finite number"),
+        (lambda m: m["architecture"]["observation_space"].update(high=[1e30] * 3), "within"),
+        (lambda m: m["architecture"].update(log_std_init=1.0), "does not take"),
+        (lambda m: m["architecture"].update(squash_output=True), "does not take"),
+        (lambda m: m["architecture"].update(n_critics=0), r"integer in \[1, 10\]"),
+        (lambda m: m["architecture"]["action_space"].update(low=[-1e30]), r"must be \[-1, 1\]"),
+    ],
+)  # fmt: skip
+def test_crafted_fields_are_value_errors(agent_copy, change, needle):
+    _edit(agent_copy, change)
+    with pytest.raises(ValueError, match=needle):
+        load_agent(agent_copy)
+
+
+def test_observation_scale_must_be_positive(agent_copy):
+    key = "actor.features_extractor.scale"
+    _rewrite_weights(agent_copy, lambda t: t.update({key: np.zeros_like(t[key])}))
+    with pytest.raises(ValueError, match="bad values"):
+        load_agent(agent_copy)

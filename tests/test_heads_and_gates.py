@@ -233,7 +233,7 @@ def test_residual_head_learns_the_comfort_profile_better_than_linear(tiny_plus, 
 def test_v2_artifact_round_trip_records_the_head(tiny_plus, tmp_path):
     tiny_plus.save(tmp_path / "p")
     meta = json.loads((tmp_path / "p" / "planner.json").read_text())
-    assert meta["format_version"] == 2 and meta["p_head"]["kind"] == "residual"
+    assert meta["format_version"] == 3 and meta["p_head"]["kind"] == "residual"
     again = load(tmp_path / "p")
     X = synthetic_scenarios(100, (20, 120), seed=11)
     np.testing.assert_array_equal(again.plan_batch(X), tiny_plus.plan_batch(X))
@@ -251,9 +251,9 @@ def test_format_1_artifacts_still_load_and_plan_as_before(tmp_path):
     np.testing.assert_allclose(d.sx, [114.36941432, 42.08596608, 120.0, 84.44080142], atol=1e-6)
     assert list(d.head) == ["B", "B", "P", "B"]
     shutil.copytree(V1_ARTIFACT, tmp_path / "v")
-    meta["format_version"] = 3
+    meta["format_version"] = 4
     (tmp_path / "v" / "planner.json").write_text(json.dumps(meta))
-    with pytest.raises(ValueError, match="format version 3 is not supported.*1 or 2"):
+    with pytest.raises(ValueError, match="format version 4 is not supported.*1 or 2 or 3"):
         load(tmp_path / "v")
 
 

@@ -9,6 +9,7 @@ import pytest
 import planner
 from lc_env.actions import action_to_sx
 from planner.catalog import load, load_pretrained, register_pretrained, unregister_pretrained
+from planner.io import write_manifest
 
 
 def _random_inputs(n, seed=0):
@@ -182,12 +183,16 @@ def _corrupt(path, how, tiny_stage1):
         meta = json.loads(m.read_text())
         meta["weights"]["tensors"] = "abc"
         m.write_text(json.dumps(meta))
+    if how not in ("truncated", "flipped", "missing-weights"):
+        # Rewrite the manifest, as someone who means the edit would, so that the checks behind
+        # it are what refuses the artifact (an edit alone is caught by the manifest).
+        write_manifest(path, ("planner.json", "weights.safetensors"))
 
 
 @pytest.mark.parametrize(
     "how, needle",
     [
-        ("truncated", "checksum mismatch"),
+        ("truncated", "but the artifact lists"),
         ("flipped", "checksum mismatch"),
         ("missing-weights", "is missing"),
         ("bad-json", "corrupted or truncated JSON"),

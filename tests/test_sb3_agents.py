@@ -25,6 +25,7 @@ from planner.agents.config import Args  # noqa: E402
 from planner.agents.policy import ObservationAffine, fold_vecnormalize  # noqa: E402
 from planner.agents.training import train  # noqa: E402
 from planner.catalog import PRETRAINED_DIR, SHIPPED_AGENTS, load_pretrained  # noqa: E402
+from planner.io import write_manifest  # noqa: E402
 
 TINY = {
     "timesteps": 300,
@@ -83,6 +84,7 @@ def test_artifact_round_trip_and_checks(tmp_path):
     assert {p.name for p in out.iterdir() if not p.name.startswith(".")} == {
         "policy.safetensors",
         "agent.json",
+        "manifest.json",
     }
     assert (out / "policy.safetensors").stat().st_size < 100_000
     model = load_agent(out)
@@ -93,7 +95,8 @@ def test_artifact_round_trip_and_checks(tmp_path):
     assert meta["architecture"]["net_arch"] == [16, 16]
     assert meta["architecture"]["activation"] == "Tanh"  # SB3's PPO default, stored by name
     # A corrupted weights file is caught by the checksum before it is parsed.
-    blob = bytearray((out / "policy.safetensors").read_bytes())
+    original = (out / "policy.safetensors").read_bytes()
+    blob = bytearray(original)
     blob[100] ^= 0xFF
     (out / "policy.safetensors").write_bytes(bytes(blob))
     with pytest.raises(ValueError, match="checksum mismatch"):
@@ -101,9 +104,14 @@ def test_artifact_round_trip_and_checks(tmp_path):
     (out / "policy.safetensors").write_bytes(bytes(blob) + b"x")
     with pytest.raises(ValueError, match="but the artifact lists"):
         load_agent(out)
+    (out / "policy.safetensors").write_bytes(original)
+    # Edits of agent.json: caught by the manifest, and past it (rewritten) by the checks.
     meta_json = json.loads((out / "agent.json").read_text())
     meta_json["format_version"] = 99
     (out / "agent.json").write_text(json.dumps(meta_json))
+    with pytest.raises(ValueError, match="agent.json: .*(checksum|but the artifact lists)"):
+        load_agent(out)
+    write_manifest(out, ("agent.json", "policy.safetensors"))
     with pytest.raises(ValueError, match="format version 99"):
         load_agent(out)
     with pytest.raises(ValueError, match="no agent artifact"):
@@ -111,8 +119,22 @@ def test_artifact_round_trip_and_checks(tmp_path):
     meta_json["format_version"] = 2
     meta_json["weights"]["file"] = "../elsewhere/policy.safetensors"
     (out / "agent.json").write_text(json.dumps(meta_json))
-    with pytest.raises(ValueError, match="bare file name"):
+    write_manifest(out, ("agent.json", "policy.safetensors"))
+    with pytest.raises(ValueError, match="not in manifest.json"):
         load_agent(out)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_sac_and_td3_agents_round_trip(tmp_path, algo):
+    from planner.agents.artifact import save_agent
+
+    result = tiny_run(algo)
+    save_agent(result.model, tmp_path / algo, result.metadata)
+    obs = X_SMALL.astype(np.float32)
+    loaded = load_agent(tmp_path / algo)
+    np.testing.assert_array_equal(loaded.predict(obs)[0], result.model.predict(obs)[0])
+    assert type(loaded) is type(result.model)
 
 
 def test_vecnormalize_statistics_are_folded_into_the_policy():

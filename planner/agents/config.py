@@ -20,6 +20,10 @@ __all__ = ["ALGORITHMS", "VEC_ENVS", "OBS_NORMS", "DEFAULT_TIMESTEPS", "Args"]
 
 ALGORITHMS = ("sac", "td3", "ppo")
 """Algorithms the training command supports (Stable-Baselines3 class names, lower case)."""
+MAX_LAYERS = 16
+"""Most hidden layers an agent's network may have (the agent artifact refuses more)."""
+MAX_LAYER_WIDTH = 4096
+"""Widest hidden layer an agent's network may have (the agent artifact refuses wider)."""
 
 VEC_ENVS = ("dummy", "subproc", "gym-async", "native")
 """Vectorisation back ends (:func:`planner.agents.envs.make_training_env`)."""
@@ -136,8 +140,11 @@ class Args:
         arch = tuple(self.net_arch)
         if not arch:
             raise ValueError(f"net_arch must be positive layer widths, got {self.net_arch!r}")
+        # The agent artifact's limits, checked before training rather than when saving.
+        if len(arch) > MAX_LAYERS:
+            raise ValueError(f"net_arch may have at most {MAX_LAYERS} layers, got {len(arch)}")
         for i, width in enumerate(arch):
-            require_int(f"net_arch[{i}]", width, minimum=1)
+            require_int(f"net_arch[{i}]", width, minimum=1, maximum=MAX_LAYER_WIDTH)
         object.__setattr__(self, "net_arch", arch)
 
     def _checked_ent_coef(self) -> str:

@@ -425,7 +425,15 @@ def _gate_parts(gate: Any) -> tuple[str, np.ndarray | None, float, float | None]
 
 
 def compile_planner(planner: Any) -> CompiledNetwork:
-    """The :class:`CompiledNetwork` of a :class:`GatedPlanner` or :class:`SingleHeadPlanner`."""
+    """The :class:`CompiledNetwork` of a :class:`GatedPlanner` or :class:`SingleHeadPlanner`;
+    a ``ValueError`` if its prepared arrays overflow (:func:`_check_finite`)."""
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is checked for, and refused
+        net = _compile(planner)
+    _check_finite(net)
+    return net
+
+
+def _compile(planner: Any) -> CompiledNetwork:
     center, scale = planner.input_scaler.center_, planner.input_scaler.scale_
     backbone = list(planner._backbone)
     backbone[0] = _fold_scaler(*backbone[0], center, scale)
@@ -454,7 +462,7 @@ def compile_planner(planner: Any) -> CompiledNetwork:
     gate_kind, coef, intercept, constant = ("", None, 0.0, None)
     if p_kind:
         gate_kind, coef, intercept, constant = _gate_parts(planner.gate)
-    return CompiledNetwork(
+    net = CompiledNetwork(
         backbone=_Layers.of(backbone, float64_last=True),
         heads=_Layers.of(heads, float64_last=True),
         p_kind=p_kind,
@@ -471,3 +479,22 @@ def compile_planner(planner: Any) -> CompiledNetwork:
         gate_constant=constant,
         tau=float(getattr(planner, "tau", 1.0)),
     )
+    return net
+
+
+def _check_finite(net: CompiledNetwork) -> None:
+    """Refuse a planner whose prepared arrays overflow: weights divided by a tiny input scale
+    (say 1e-308) would make every plan NaN rather than fail where the cause is visible."""
+    arrays = [
+        *net.backbone.batch,
+        *net.heads.batch,
+        *(a for pair in net.backbone.single for a in pair),
+    ]
+    if net.p_layers is not None:
+        arrays += [*net.p_layers.batch, *(a for pair in net.p_layers.single for a in pair)]
+    arrays += [a for a in (net.p_first, net.gate_coef) if a is not None]  # (yj_log holds ∞)
+    if not all(np.isfinite(a).all() for a in arrays) or not math.isfinite(net.gate_intercept):
+        raise ValueError(
+            "the planner's weights, input scaler and gate overflow when combined (an input_scaler "
+            "or gate scale too small for its weights?): its plans would be NaN"
+        )

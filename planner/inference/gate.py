@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from lc_env.validation import as_float_array, require_choice
+from planner.io.checked import json_number, json_numbers
 
 __all__ = [
     "GATE_FEATURES",
@@ -153,12 +154,15 @@ class LogisticGate:
     def from_dict(cls, d: dict[str, Any]) -> LogisticGate:
         """Inverse of :meth:`to_dict`; a gate of format version 1 (no ``features``/``method``)
         is the paper's error-winner gate on u = [V_s, width]."""
+        constant = d.get("constant")
+        if constant is not None and not 0.0 <= json_number("gate.constant", constant) <= 1.0:
+            raise ValueError(f"gate.constant must be a probability in [0, 1], got {constant!r}")
         return cls(
-            np.asarray(d["mean"], dtype=np.float64),
-            np.asarray(d["scale"], dtype=np.float64),
-            np.asarray(d["coef"], dtype=np.float64),
-            float(d["intercept"]),
-            None if d.get("constant") is None else float(d["constant"]),
+            np.array(json_numbers("gate.mean", d["mean"])),
+            np.array(json_numbers("gate.scale", d["scale"], positive=True)),
+            np.array(json_numbers("gate.coef", d["coef"])),
+            json_number("gate.intercept", d["intercept"]),
+            None if constant is None else float(constant),
             d.get("features", "speed_width"),
             d.get("method", "error-winner"),
         )

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from lc_env.validation import as_float_array, require_positive
+from planner.io.checked import json_number, json_numbers
 
 __all__ = ["P_HEAD_KINDS", "NETWORK_HEADS", "SpeedLaw"]
 
@@ -92,4 +93,8 @@ class SpeedLaw:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> SpeedLaw:
-        return cls(np.asarray(d["coef"], dtype=np.float64), float(d["center"]), float(d["scale"]))
+        return cls(
+            np.array(json_numbers("p_head.law.coef", d["coef"])),
+            json_number("p_head.law.center", d["center"]),
+            json_number("p_head.law.scale", d["scale"], positive=True),
+        )

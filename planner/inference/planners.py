@@ -44,7 +44,7 @@ from planner.inference.compiled import compile_planner, validated_columns
 from planner.inference.gate import LogisticGate
 from planner.inference.heads import P_HEAD_KINDS, SpeedLaw
 from planner.inference.scaling import RobustScaler, YeoJohnson
-from planner.io import reading_artifact
+from planner.io import json_number, reading_artifact
 
 __all__ = ["GatedPlanner", "SingleHeadPlanner", "PlanDetails", "validate_inputs", "load_planner"]
 
@@ -171,11 +171,17 @@ class _PlannerBase:
             raise ValueError(f"backbone input width must be 3, got {backbone[0][0].shape[1]}")
         width = backbone[-1][0].shape[0]
         heads = {}
+        used = set(names)
         for h, extra in head_inputs.items():
-            layers = _linear_layers(self.weights, _head_prefixes(self.weights, h))
+            prefixes = _head_prefixes(self.weights, h)
+            used.update(prefixes)
+            layers = _linear_layers(self.weights, prefixes)
             if layers[0][0].shape[1] != width + extra or layers[-1][0].shape[0] != 1:
                 raise ValueError(f"head {h.upper()} does not fit the backbone")
             heads[h] = layers
+        unused = sorted(set(self.weights) - {f"{p}.{t}" for p in used for t in ("weight", "bias")})
+        if unused:  # a tensor nothing reads is a sign of the wrong file or a tampered one
+            raise ValueError(f"weights hold tensors this planner does not use: {unused[:5]}")
         object.__setattr__(self, "_backbone", backbone)
         object.__setattr__(self, "_heads", heads)
         for arr in self.weights.values():
@@ -204,7 +210,12 @@ class _PlannerBase:
         it is not finite (inputs so large that float32 overflows)."""
         sx = self._net.plan_batch(XT)
         if not np.isfinite(sx).all():
-            return self._reference_details(np.ascontiguousarray(XT.T)).sx
+            sx = self._reference_details(np.ascontiguousarray(XT.T)).sx
+            if np.isnan(sx).any():  # a broken planner: say so rather than return NaN
+                row = int(np.argmax(np.isnan(sx)))
+                raise ValueError(
+                    f"{self.name}: the planner gives NaN for X[{row}] = {XT[:, row].tolist()}"
+                )
         return sx
 
     def _reference_details(self, X: np.ndarray) -> PlanDetails:  # pragma: no cover - overridden
@@ -469,7 +480,7 @@ class GatedPlanner(_PlannerBase):
             None if f.get("yj_p") is None else YeoJohnson.from_dict(f["yj_p"]),
             a.tensors,
             LogisticGate.from_dict(f["gate"]),
-            f["tau"],
+            json_number("tau", f["tau"]),
             a.metadata,
             head.get("kind", ""),
             None if law is None else SpeedLaw.from_dict(law),

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from lc_env.validation import as_float_array, as_float_vector
+from planner.io.checked import json_number, json_numbers
 
 __all__ = ["RobustScaler", "YeoJohnson", "log1p_inverse", "yeo_johnson_forward"]
 
@@ -72,7 +73,9 @@ class RobustScaler:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> RobustScaler:
-        return cls(np.asarray(d["center"], dtype=np.float64), np.asarray(d["scale"], float))
+        center = json_numbers("input_scaler.center", d["center"], 3)
+        scale = json_numbers("input_scaler.scale", d["scale"], 3, positive=True)
+        return cls(np.array(center), np.array(scale))
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,7 +158,11 @@ class YeoJohnson:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> YeoJohnson:
-        return cls(float(d["lambda"]), float(d["mean"]), float(d["scale"]))
+        return cls(
+            json_number("Yeo-Johnson lambda", d["lambda"]),
+            json_number("Yeo-Johnson mean", d["mean"]),
+            json_number("Yeo-Johnson scale", d["scale"], positive=True),
+        )
 
 
 def log1p_inverse(z: np.ndarray, coefficients: np.ndarray) -> np.ndarray:

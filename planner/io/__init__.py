@@ -14,15 +14,22 @@ from planner.io.atomic import (
     check_output_path,
 )
 from planner.io.checked import (
+    MANIFEST_FILE,
+    json_number,
+    json_numbers,
     listed_path,
+    parse_document,
     read_document,
     read_listed_file,
     reading_artifact,
     sha256_hex,
+    verified_files,
+    write_manifest,
 )
 from planner.io.jsonable import dumps, jsonable, write_json
 
 __all__ = [
+    "MANIFEST_FILE",
     "OUTPUT_MARKER",
     "atomic_directory",
     "atomic_path",
@@ -30,11 +37,16 @@ __all__ = [
     "atomic_write_text",
     "check_output_path",
     "dumps",
+    "json_number",
+    "json_numbers",
     "jsonable",
     "listed_path",
+    "parse_document",
     "read_document",
     "read_listed_file",
     "reading_artifact",
     "sha256_hex",
+    "verified_files",
     "write_json",
+    "write_manifest",
 ]
