@@ -352,7 +352,7 @@ def splits_from_source(source: Mapping[str, Any]) -> tuple[Dataset, Dataset, Dat
 def write_datasets(datasets: Mapping[str, Dataset], out_dir: str | os.PathLike[str]) -> list[Path]:
     """Write each dataset as ``<name>.csv`` into directory ``out_dir``; all files appear
     together or not at all (an earlier ``out_dir`` survives a failure). Returns the paths."""
-    with atomic_directory(out_dir) as tmp:
+    with atomic_directory(out_dir, "datasets") as tmp:
         for name, ds in datasets.items():
             ds.to_csv(tmp / f"{name}.csv")
     return [Path(out_dir) / f"{name}.csv" for name in datasets]

@@ -315,7 +315,7 @@ def save_agent(model: Any, path: str | os.PathLike[str], metadata: dict[str, Any
         for k, v in model.policy.state_dict().items()
     }
     blob = st_save(tensors)
-    with atomic_directory(path) as tmp:
+    with atomic_directory(path, "agent") as tmp:
         (tmp / WEIGHTS_FILE).write_bytes(blob)
         meta = {
             "format": AGENT_FORMAT,

@@ -44,7 +44,7 @@ from planner.agents.config import DEFAULT_TIMESTEPS, Args
 from planner.agents.envs import ENV_SPEC, make_training_env
 from planner.agents.policy import ObservationAffine, algorithm_class, fold_vecnormalize
 from planner.evaluation.yardstick import yardstick_metrics, yardstick_scenarios
-from planner.io import check_output_path
+from planner.io import claim_output, release_output
 
 __all__ = ["Args", "TrainResult", "train", "summary", "DEFAULT_TIMESTEPS"]
 
@@ -170,8 +170,16 @@ def train(args: Args, name: str | None = None) -> TrainResult:
     torch.set_num_threads(args.threads)
     name = name or f"sb3-{args.profile}"
     env_kwargs = {"traffic": args.traffic, "profile": args.profile, "lane_width": args.lane_width}
-    if args.out is not None:
-        check_output_path("--out", args.out, "dir")  # before training, not after it
+    if args.out is not None:  # held from here: a second run fails at once, not after training
+        claim_output("--out", args.out, "dir", "agent")
+    try:
+        return _train(args, name, env_kwargs)
+    finally:
+        if args.out is not None:
+            release_output(args.out)
+
+
+def _train(args: Args, name: str, env_kwargs: dict[str, Any]) -> TrainResult:
     t_start = time.perf_counter()
     venv, eval_env = _make_envs(args, env_kwargs)
     try:

@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     from planner.evaluation.study import paper_comparison_markdown, run_study, summary_markdown
     from planner.io import check_output_path
 
-    check_output_path("--out", args.out, "dir")
+    check_output_path("--out", args.out, "dir", "benchmark")
     study = from_namespace(StudyArgs, args)
     result = run_study(study)
     print(summary_markdown(result.summary))

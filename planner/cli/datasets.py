@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None and not str(args.plot).lower().endswith(".png"):
         raise ValueError(f"--plot must name a .png file, got {args.plot!r}")
     if args.out is not None:
-        check_output_path("--out", args.out, "dir")
+        check_output_path("--out", args.out, "dir", "datasets")
     if args.plot is not None:
         check_output_path("--plot", args.plot, "file")
     sets = {

@@ -276,7 +276,7 @@ def run(args: argparse.Namespace) -> int:
     )
     reading = _reading(args)
     gate_config, train_config = _gate_config(args), _train_config(args)
-    check_output_path("--out", args.out, "dir")
+    check_output_path("--out", args.out, "dir", "personalize")
     res = personalize_from_records(
         args.data,
         args.out,

@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from planner.catalog import load
-    from planner.io import check_output_path
+    from planner.io import check_output_path, claim_output
     from planner.plotting import plot_training
     from planner.training import DataSpec, GateConfig, TrainConfig, train_models
     from planner.training.recipe import STAGE1, check_stage1
@@ -122,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     # Every output is checked before the minutes of training, not after.
     out = Path(args.out)
     for name in args.models:
-        check_output_path("--out", out / name, "dir")
+        claim_output("--out", out / name, "dir", "planner")  # held until the command ends
     if args.figures is not None:
         check_output_path("--figures", Path(args.figures) / "fig3.png", "file")
     start = time.perf_counter()

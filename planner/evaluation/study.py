@@ -52,7 +52,7 @@ from planner.evaluation.figures import (
     plot_representative_case,
 )
 from planner.evaluation.policies import Choice, Policy, make_policy
-from planner.io import atomic_directory, check_output_path
+from planner.io import atomic_directory, claimed_output
 
 __all__ = ["StudyArgs", "StudyResult", "episode_seeds", "run_study", "PAPER_MEANS"]
 
@@ -316,35 +316,38 @@ def _write_outputs(
 def run_study(args: StudyArgs) -> StudyResult:
     """Run the study described by ``args`` and write its outputs (see the module notes)."""
     t0 = time.perf_counter()
-    check_output_path("out", args.out, "dir")  # before the run, not after it
-    policies, skipped = _resolve_policies(args)
-    for name, why in skipped.items():
-        print(f"skipping {name}: {why}")
-    seeds = episode_seeds(args.seed, args.episodes)
-    runner = _synthetic_episodes if args.traffic == "synthetic" else _highway_episodes
-    X, choices, collisions, gaps = runner(args, seeds, policies)
-    per_policy, summary_policies = {}, {}
-    for p in policies:
-        rec, oracle_reward = _score_policy(
-            p, X, choices[p.name], collisions[p.name], gaps[p.name], args.lane_width
-        )
-        per_policy[p.name] = rec
-        summary_policies[p.name] = _policy_summary(p, rec, oracle_reward)
-    summary = _summary(args, X, summary_policies)
-    compute_time = time.perf_counter() - t0
-    out = Path(args.out)
-    with atomic_directory(out) as tmp:
-        _write_outputs(tmp, args, summary, _episodes_csv(seeds, X, policies, per_policy), policies)
-        run = {
-            "args": _args_dict(args),
-            "compute_seconds": compute_time,
-            "wall_seconds": time.perf_counter() - t0,
-            "skipped_policies": skipped,
-            "versions": {"lc_env": lc_env.__version__, "planner": planner.__version__},
-        }
-        (tmp / "run.json").write_text(json.dumps(run, indent=2) + "\n")
-    wall = time.perf_counter() - t0
-    return StudyResult(summary, per_policy, skipped, wall, out)
+    # Held from here: a second run into args.out fails at once, not after the episodes.
+    with claimed_output("out", args.out, "dir", "benchmark"):
+        policies, skipped = _resolve_policies(args)
+        for name, why in skipped.items():
+            print(f"skipping {name}: {why}")
+        seeds = episode_seeds(args.seed, args.episodes)
+        runner = _synthetic_episodes if args.traffic == "synthetic" else _highway_episodes
+        X, choices, collisions, gaps = runner(args, seeds, policies)
+        per_policy, summary_policies = {}, {}
+        for p in policies:
+            rec, oracle_reward = _score_policy(
+                p, X, choices[p.name], collisions[p.name], gaps[p.name], args.lane_width
+            )
+            per_policy[p.name] = rec
+            summary_policies[p.name] = _policy_summary(p, rec, oracle_reward)
+        summary = _summary(args, X, summary_policies)
+        compute_time = time.perf_counter() - t0
+        out = Path(args.out)
+        with atomic_directory(out, "benchmark") as tmp:
+            _write_outputs(
+                tmp, args, summary, _episodes_csv(seeds, X, policies, per_policy), policies
+            )
+            run = {
+                "args": _args_dict(args),
+                "compute_seconds": compute_time,
+                "wall_seconds": time.perf_counter() - t0,
+                "skipped_policies": skipped,
+                "versions": {"lc_env": lc_env.__version__, "planner": planner.__version__},
+            }
+            (tmp / "run.json").write_text(json.dumps(run, indent=2) + "\n")
+        wall = time.perf_counter() - t0
+        return StudyResult(summary, per_policy, skipped, wall, out)
 
 
 def _args_dict(args: StudyArgs) -> dict[str, Any]:

@@ -112,7 +112,7 @@ def write_planner_artifact(
         "metadata": jsonable(dict(metadata)),
     }
     text = json.dumps(meta, indent=1, allow_nan=False) + "\n"
-    with atomic_directory(path) as tmp:
+    with atomic_directory(path, "planner") as tmp:
         (tmp / WEIGHTS_FILE).write_bytes(blob)
         (tmp / META_FILE).write_text(text, encoding="utf-8")
         write_manifest(tmp, (META_FILE, WEIGHTS_FILE))

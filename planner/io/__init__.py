@@ -12,6 +12,9 @@ from planner.io.atomic import (
     atomic_write_bytes,
     atomic_write_text,
     check_output_path,
+    claim_output,
+    claimed_output,
+    release_output,
 )
 from planner.io.checked import (
     MANIFEST_FILE,
@@ -36,6 +39,9 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_text",
     "check_output_path",
+    "claim_output",
+    "claimed_output",
+    "release_output",
     "dumps",
     "json_number",
     "json_numbers",

@@ -44,7 +44,7 @@ from planner.catalog import resolve_planner
 from planner.datasets import Dataset
 from planner.inference import GatedPlanner, SingleHeadPlanner
 from planner.inference.gate import SUPPORT_PROBABILITY
-from planner.io import atomic_directory, check_output_path, write_json
+from planner.io import atomic_directory, claim_output, release_output, write_json
 from planner.metrics import head_metrics
 from planner.personalization.options import (
     DATA_FORMATS,
@@ -213,7 +213,7 @@ _OUTPUT_FILES = ("planner.json", "report.md", "report.json", "gate_region.png", 
 def _write_outputs(
     out: Path, planner: GatedPlanner, report: dict, records: RecordSet, splits: _Splits
 ) -> dict[str, Path]:
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, "personalize") as tmp:
         planner.save(tmp)
         write_json(report, tmp / "report.json")
         write_gate_figure(planner, splits.train, splits.val, splits.test, tmp / "gate_region.png")
@@ -267,39 +267,52 @@ def personalize_from_records(
     if not isinstance(config, PersonalizeConfig):
         raise ValueError(f"config must be a PersonalizeConfig, got {type(config).__name__}")
     seed = require_int("seed", seed, minimum=0)
-    out = check_output_path("out_dir", out_dir, "dir")
-    records = read_driver_records(data, reading)
-    _require_enough(records, config.split)
-    base_planner = resolve_planner(base)
-    train_config = config.train_config(train_config)
-    gate_config = replace(as_config("gate_config", gate_config, GateConfig), method=config.gate)
-    baseline = (baseline or BaselineData()).completed(base_planner)
-    n = len(records)
-    train, val, test = records.to_dataset().split(
-        seed, tuple(k / n for k in split_sizes(n, config.split))
-    )
-    splits = _Splits(
-        train, val, test, _gate_baseline(baseline.val, len(val), config.baseline_rows, seed)
-    )
-    planner = personalize(
-        base_planner,
-        train,
-        val,
-        baseline_val=splits.gate_baseline,
-        config=train_config,
-        gate_config=gate_config,
-        seed=seed,
-        progress=progress,
-    )
-    base_name = base if isinstance(base, str) else base_planner.name
-    run = _Run(
-        data, base_name, reading, records, splits, seed, config, gate_config, baseline.test, planner
-    )
-    report = run.report()
-    planner.metadata["personalization"] = {
-        k: report[k] for k in ("base", "data", "split", "p_head")
-    } | {"records": records.summary()}
-    files = _write_outputs(out, planner, report, records, splits)
+    # Held from here: a second run into out_dir fails at once, not after the training.
+    out = claim_output("out_dir", out_dir, "dir", "personalize")
+    try:
+        records = read_driver_records(data, reading)
+        _require_enough(records, config.split)
+        base_planner = resolve_planner(base)
+        train_config = config.train_config(train_config)
+        gate_config = replace(as_config("gate_config", gate_config, GateConfig), method=config.gate)
+        baseline = (baseline or BaselineData()).completed(base_planner)
+        n = len(records)
+        train, val, test = records.to_dataset().split(
+            seed, tuple(k / n for k in split_sizes(n, config.split))
+        )
+        splits = _Splits(
+            train, val, test, _gate_baseline(baseline.val, len(val), config.baseline_rows, seed)
+        )
+        planner = personalize(
+            base_planner,
+            train,
+            val,
+            baseline_val=splits.gate_baseline,
+            config=train_config,
+            gate_config=gate_config,
+            seed=seed,
+            progress=progress,
+        )
+        base_name = base if isinstance(base, str) else base_planner.name
+        run = _Run(
+            data,
+            base_name,
+            reading,
+            records,
+            splits,
+            seed,
+            config,
+            gate_config,
+            baseline.test,
+            planner,
+        )
+        report = run.report()
+        planner.metadata["personalization"] = {
+            k: report[k] for k in ("base", "data", "split", "p_head")
+        } | {"records": records.summary()}
+        files = _write_outputs(out, planner, report, records, splits)
+    finally:
+        release_output(out)
     return PersonalizationResult(planner, records, report, out, files)
 
 

@@ -1,0 +1,179 @@
+"""Outputs are atomic, exclusive and owned (issue 17, item 3): runs killed at random moments,
+concurrent runs, directories of another kind or holding a user's files, special-file targets."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from planner.cli import main
+from planner.io import OUTPUT_MARKER, atomic_directory, claim_output, release_output
+from planner.io import atomic as atomic_mod
+
+PY = sys.executable
+FAST = ["--policies", "oracle-comfort", "benchmark-1", "--no-figures", "--no-progress"]
+
+
+def _benchmark(out: Path, episodes: int = 50) -> list[str]:
+    return [PY, "-m", "planner.cli", "benchmark", "--episodes", str(episodes), "--out", str(out),
+            *FAST]  # fmt: skip
+
+
+def _intact(out: Path) -> dict:
+    """The result at ``out`` is complete: its summary parses and its marker lists its files."""
+    summary = json.loads((out / "summary.json").read_text())
+    marker = json.loads((out / OUTPUT_MARKER).read_text())
+    assert marker["writer"] == "benchmark"
+    assert set(marker["files"]) == {p.name for p in out.iterdir() if p.name != OUTPUT_MARKER}
+    return summary
+
+
+def _strays(parent: Path, name: str) -> list[str]:
+    return sorted(p.name for p in parent.iterdir() if p.name.startswith(f".{name}."))
+
+
+def test_cli_module_runs():  # the kill tests start the CLI as `python -m planner.cli`
+    r = subprocess.run([PY, "-m", "planner.cli", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "benchmark" in r.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM, signal.SIGINT])
+def test_a_killed_study_leaves_the_previous_result_and_no_strays(tmp_path, sig):
+    out = tmp_path / "D"
+    subprocess.run(_benchmark(out), check=True, capture_output=True)
+    before = _intact(out)
+    rng = random.Random(int(sig))
+    for _ in range(3):
+        proc = subprocess.Popen(_benchmark(out, 20_000), stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)  # fmt: skip
+        time.sleep(rng.uniform(0.5, 3.0))
+        proc.send_signal(sig)
+        proc.wait(timeout=60)
+        summary = _intact(out)  # the old result, or a complete new one: never broken or absent
+        assert summary["meta"]["episodes"] in (before["meta"]["episodes"], 20_000)
+    subprocess.run(_benchmark(out), check=True, capture_output=True)
+    _intact(out)
+    assert _strays(tmp_path, "D") == []  # the next run removed what the killed ones left
+
+
+def test_a_second_run_into_the_same_out_fails_at_once(tmp_path, capsys):
+    out = tmp_path / "D"
+    holder = subprocess.Popen(
+        [PY, "-c", "import sys, time; from planner.io import claim_output; "
+         f"claim_output('--out', {str(out)!r}, 'dir', 'benchmark'); print('held', flush=True); "
+         "time.sleep(60)"],
+        stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        t0 = time.perf_counter()
+        assert main(["benchmark", "--episodes", "20", "--out", str(out), *FAST]) == 2
+        assert time.perf_counter() - t0 < 10
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"another lc-planner run (pid {holder.pid})" in err[0], err
+        assert not out.exists()
+    finally:
+        holder.kill()
+        holder.wait()
+    # The lock died with its process.
+    assert main(["benchmark", "--episodes", "20", "--out", str(out), *FAST]) == 0
+    _intact(out)
+
+
+def test_claims_are_reentrant_in_a_process_and_released(tmp_path):
+    out = tmp_path / "D"
+    claim_output("--out", out, "dir", "benchmark")
+    with atomic_directory(out, "benchmark") as d:  # the writer takes the same lock again
+        (d / "a.txt").write_text("1")
+    release_output(out)
+    r = subprocess.run([PY, "-c", f"from planner.io import claim_output; "
+                        f"claim_output('--out', {str(out)!r}, 'dir', 'benchmark')"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+
+
+def test_the_fallback_without_exchange_puts_a_result_back_after_a_kill(tmp_path):
+    out = tmp_path / "D"
+    with atomic_directory(out, "benchmark") as d:
+        (d / "a.txt").write_text("old")
+    # A run that has no RENAME_EXCHANGE and dies between its two renames.
+    script = (
+        "import os, sys; from planner.io import atomic as a\n"
+        "a._renameat2 = lambda src, dst, flags: False\n"
+        "real = os.rename\n"
+        "def rename(src, dst):\n"
+        "    real(src, dst)\n"
+        "    if '.lc-old-' in str(dst): os._exit(9)\n"
+        "os.rename = rename\n"
+        f"with a.atomic_directory({str(out)!r}, 'benchmark') as d:\n"
+        "    (d / 'a.txt').write_text('new')\n"
+    )
+    assert subprocess.run([PY, "-c", script]).returncode == 9
+    assert not out.exists()  # what the two-rename scheme risks; the next run repairs it
+    with pytest.raises(RuntimeError), atomic_directory(out, "benchmark"):
+        raise RuntimeError("this run fails too")
+    assert (out / "a.txt").read_text() == "old"
+    assert _strays(tmp_path, "D") == []
+
+
+def test_the_exchange_is_used_here():
+    assert atomic_mod._RENAMEAT2 is not None  # Linux with glibc >= 2.28
+
+
+def test_a_directory_of_another_kind_or_with_a_users_file_is_not_replaced(tmp_path, capsys):
+    model = tmp_path / "benchmark-3"
+    import planner
+
+    planner.load_pretrained("benchmark-3").save(model)
+    assert main(["benchmark", "--episodes", "20", "--out", str(model), *FAST]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds a planner output" in err[0]
+    assert planner.load(model).name == "benchmark-3"
+    out = tmp_path / "D"
+    assert main(["benchmark", "--episodes", "20", "--out", str(out), *FAST]) == 0
+    (out / "notes.txt").write_text("mine")
+    capsys.readouterr()
+    assert main(["benchmark", "--episodes", "20", "--out", str(out), *FAST]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "did not write (notes.txt)" in err[0]
+    assert (out / "notes.txt").read_text() == "mine"
+
+
+@pytest.mark.parametrize("what", ["fifo", "device", "symlink", "dangling-symlink", "long-name"])
+def test_special_targets_are_refused_and_nothing_is_created(tmp_path, capsys, what):
+    target = tmp_path / "new" / "sub" / "x.csv"
+    if what == "fifo":
+        target = tmp_path / "x.csv"
+        os.mkfifo(target)
+    elif what == "device":
+        target = Path("/dev/null")
+    elif what in ("symlink", "dangling-symlink"):
+        target = tmp_path / "x.csv"
+        real = tmp_path / "real.csv"
+        if what == "symlink":
+            real.write_text("keep")
+        target.symlink_to(real)
+    else:
+        target = tmp_path / "new" / "sub" / ("x" * 230 + ".csv")
+    before = sorted(str(p) for p in tmp_path.rglob("*"))
+    assert main(["scenarios", "--traffic", "synthetic", "--n", "5", "--out", str(target)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert sorted(str(p) for p in tmp_path.rglob("*")) == before
+    if what == "device":
+        assert Path("/dev/null").is_char_device()
+
+
+def test_a_failed_write_removes_the_parents_it_created(tmp_path):
+    with pytest.raises(RuntimeError), atomic_directory(tmp_path / "a" / "b" / "c", "benchmark"):
+        raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []
