@@ -233,6 +233,10 @@ class Dataset(ScenarioColumns):
         )
 
 
+MAX_ROWS = 10_000_000
+"""Most rows a dataset or scenario draw may have (about 1 GB while it is built)."""
+
+
 def load_dataset(path: str | os.PathLike[str]) -> Dataset:
     """Deprecated: use :meth:`Dataset.from_csv`."""
     warnings.warn(
@@ -266,7 +270,7 @@ def off_grid_scenarios(n: int, seed: int = 0) -> np.ndarray:
     within 1e-8 km/h or m of a grid value, or with sx_min = sx_max, are dropped and redrawn.
     Unlike the DESIGN.md ``synthetic`` source there is no 0.30 g acceptance test. Seeded.
     """
-    n = require_int("n", n, minimum=1)
+    n = require_int("n", n, minimum=1, maximum=MAX_ROWS)
     rng = np.random.default_rng(seed)
     parts, have = [], 0
     while have < n:
@@ -284,7 +288,7 @@ def lhs_scenarios(marginals: BetaMarginals, n: int, seed: int = 0) -> np.ndarray
     # scipy.stats takes a second or two to import: loaded here, not for every reader of a CSV.
     from scipy.stats import beta, qmc
 
-    n = require_int("n", n, minimum=1)
+    n = require_int("n", n, minimum=1, maximum=MAX_ROWS)
     u = qmc.LatinHypercube(d=3, seed=np.random.default_rng(seed)).random(n)
     v_lo, v_hi = SPEED_RANGE_KMH
     s_lo, s_hi = SX_RANGE
@@ -314,7 +318,7 @@ def make_dataset(
     """
     require_choice("profile", profile, PROFILES)
     if n is not None:
-        n = require_int("n", n, minimum=1)
+        n = require_int("n", n, minimum=1, maximum=MAX_ROWS)
     seed = require_int("seed", seed, minimum=0)
     a_lim = profile_limit(profile)
     if profile == "baseline":

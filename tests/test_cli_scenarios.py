@@ -33,7 +33,7 @@ def test_scenarios_command_writes_csv_and_png_matching_env_resets(tmp_path, caps
 @pytest.mark.parametrize(
     "argv, needle",
     [
-        (["scenarios", "--n", "0"], "--n must be >= 1"),
+        (["scenarios", "--n", "0"], "--n must be an integer in [1,"),
         (["scenarios", "--traffic", "synthetic", "--plot", "x.jpg"], "--plot must name a .png"),
         (["scenarios", "--traffic", "synthetic", "--lane-width", "-1"], "--lane-width must be > 0"),
     ],

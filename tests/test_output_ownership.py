@@ -79,7 +79,7 @@ def test_a_second_run_into_the_same_out_fails_at_once(tmp_path, capsys):
         assert main(["benchmark", "--episodes", "20", "--out", str(out), *FAST]) == 2
         assert time.perf_counter() - t0 < 10
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and f"another lc-planner run (pid {holder.pid})" in err[0], err
+        assert len(err) == 1 and f"another lc-planner run (pid {holder.pid} on " in err[0], err
         assert not out.exists()
     finally:
         holder.kill()
@@ -177,3 +177,75 @@ def test_a_failed_write_removes_the_parents_it_created(tmp_path):
     with pytest.raises(RuntimeError), atomic_directory(tmp_path / "a" / "b" / "c", "benchmark"):
         raise RuntimeError("boom")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_planted_lock_link_truncates_nothing(tmp_path):
+    from planner.io import atomic_write_text
+
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    target = tmp_path / "out.txt"
+    (tmp_path / ".out.txt.lc-lock").symlink_to(victim)
+    with pytest.raises(ValueError, match="lock file"):
+        atomic_write_text(target, "x")
+    assert victim.read_text() == "precious" and not target.exists()
+
+
+def test_only_this_modules_temporaries_are_removed(tmp_path):
+    from planner.io import atomic_write_text
+
+    keep = [tmp_path / ".D.lc-tmp-99999-notes.txt", tmp_path / ".D.lc-old-99998-backup"]
+    keep[0].write_text("mine")
+    keep[1].mkdir()
+    (keep[1] / OUTPUT_MARKER).write_text("")
+    stale = tmp_path / ".D.lc-tmp-4242-abcd1234"
+    stale.mkdir()
+    with atomic_directory(tmp_path / "D", "benchmark") as d:
+        (d / "a.txt").write_text("1")
+    assert all(p.exists() for p in keep) and not stale.exists()
+    atomic_write_text(tmp_path / "E.csv", "x")
+    assert keep[0].read_text() == "mine"
+
+
+def test_a_legacy_marker_or_an_added_folder_is_not_replaced(tmp_path):
+    legacy = tmp_path / "L"
+    legacy.mkdir()
+    (legacy / OUTPUT_MARKER).write_text("")
+    (legacy / "thesis.tex").write_text("precious")
+    with (
+        pytest.raises(ValueError, match="earlier lc-planner"),
+        atomic_directory(legacy, "benchmark"),
+    ):
+        pass
+    assert (legacy / "thesis.tex").read_text() == "precious"
+    out = tmp_path / "D"
+    with atomic_directory(out, "benchmark") as d:
+        (d / "a.txt").write_text("1")
+    (out / "my-folder").mkdir()
+    with pytest.raises(ValueError, match="my-folder/"), atomic_directory(out, "benchmark"):
+        pass
+    assert (out / "my-folder").is_dir()
+
+
+def test_long_extensions_and_a_plot_inside_out_are_refused_up_front(tmp_path, capsys):
+    long_ext = tmp_path / "new" / ("a." + "x" * 60)
+    assert main(["scenarios", "--traffic", "synthetic", "--n", "3", "--out", str(long_ext)]) == 2
+    assert "extension is longer" in capsys.readouterr().err
+    argv = ["datasets", "--out", str(tmp_path / "DS"), "--plot", str(tmp_path / "DS" / "f.png")]
+    assert main(argv) == 2
+    assert "must not be inside --out" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_personalize_writes_no_nested_temporaries(tmp_path):
+    from planner.personalization.synthetic import synthetic_driver
+
+    data = tmp_path / "d.csv"
+    synthetic_driver(80, seed=5).to_csv(data)
+    out = tmp_path / ("p" * 190)  # the old nested swap failed on names this long
+    argv = ["personalize", "--data", str(data), "--out", str(out), "--max-epochs", "5"]
+    assert main(argv) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([data.name, out.name])
+    marker = json.loads((out / OUTPUT_MARKER).read_text())
+    assert marker["writer"] == "personalize" and "planner.json" in marker["files"]

@@ -156,7 +156,7 @@ def test_failed_run_keeps_previous_results(tmp_path, monkeypatch):
 @pytest.mark.parametrize(
     "argv, needle",
     [
-        (["benchmark", "--episodes", "0"], "episodes must be an integer >= 1"),
+        (["benchmark", "--episodes", "0"], "episodes must be an integer in [1,"),
         (["benchmark", "--policies", "nonsense"], "nonsense"),
         (["benchmark", "--policies", "os:path@sporty"], "profile must be one of"),
         (["benchmark", "--lane-width", "nan"], "lane_width"),

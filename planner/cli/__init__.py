@@ -45,8 +45,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from planner.io.atomic import claims_released
+
     try:
-        return int(args.func(args) or 0)
+        with claims_released():  # a command holds its output paths until it returns
+            return int(args.func(args) or 0)
     except (CommandError, ValueError) as exc:
         print(f"lc-planner {args.command}: error: {exc}", file=sys.stderr)
         return 2

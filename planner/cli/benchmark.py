@@ -31,9 +31,9 @@ def run(args: argparse.Namespace) -> int:
     from planner.arguments import from_namespace
     from planner.evaluation.config import StudyArgs
     from planner.evaluation.study import paper_comparison_markdown, run_study, summary_markdown
-    from planner.io import check_output_path
+    from planner.io import claim_output
 
-    check_output_path("--out", args.out, "dir", "benchmark")
+    claim_output("--out", args.out, "dir", "benchmark")  # held until the command ends
     study = from_namespace(StudyArgs, args)
     result = run_study(study)
     print(summary_markdown(result.summary))

@@ -32,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from planner.io import check_output_path
+    from planner.io import claim_output
     from planner.perf.harness import PerfArgs, run_perf
     from planner.perf.report import report
 
@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
         if path is not None and not path.strip():
             raise ValueError(f"{flag} must be a file path, got {path!r}")
         if path:
-            check_output_path(flag, path, "file")
+            claim_output(flag, path, "file")  # held until the command ends
     kw = {"training": args.training, "model": args.model}
     if args.repeat is not None:
         kw["repeat"] = args.repeat

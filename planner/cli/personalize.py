@@ -263,7 +263,7 @@ def _print_summary(report: dict, out_dir: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from planner.io import check_output_path
+    from planner.io import claim_output
     from planner.personalization.workflow import PersonalizeConfig, personalize_from_records
 
     config = PersonalizeConfig(
@@ -276,7 +276,7 @@ def run(args: argparse.Namespace) -> int:
     )
     reading = _reading(args)
     gate_config, train_config = _gate_config(args), _train_config(args)
-    check_output_path("--out", args.out, "dir", "personalize")
+    claim_output("--out", args.out, "dir", "personalize")  # held until the command ends
     res = personalize_from_records(
         args.data,
         args.out,

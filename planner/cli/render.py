@@ -47,9 +47,9 @@ def run(args: argparse.Namespace) -> int:
     from lc_env.validation import require_int, require_positive
     from planner.animation import closed_loop_episode, describe, write_gif
     from planner.cli import CommandError
-    from planner.io import check_output_path
+    from planner.io import claim_output
 
-    out = check_output_path("--out", args.out, "file")
+    out = claim_output("--out", args.out, "file")  # held until the command ends
     if Path(out).suffix.lower() != ".gif":
         raise ValueError(f"--out must name a .gif file, got {args.out!r}")
     require_int("--seed", args.seed, minimum=0)

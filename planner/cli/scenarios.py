@@ -31,19 +31,24 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lc_env.validation import require_positive
-    from planner.evaluation.scenarios import sample_scenarios, summary_lines, write_csv
-    from planner.io import check_output_path
+    from lc_env.validation import require_int, require_positive
+    from planner.evaluation.scenarios import (
+        MAX_SCENARIOS,
+        sample_scenarios,
+        summary_lines,
+        write_csv,
+    )
+    from planner.io import claim_output
     from planner.plotting import plot_scenarios
 
-    if args.n < 1:
-        raise ValueError(f"--n must be >= 1, got {args.n}")
+    require_int("--n", args.n, minimum=1, maximum=MAX_SCENARIOS)
+    require_int("--seed", args.seed, minimum=0, maximum=2**63 - 1 - args.n)
     require_positive("--lane-width", args.lane_width)
     if args.plot is not None and not str(args.plot).lower().endswith(".png"):
         raise ValueError(f"--plot must name a .png file, got {args.plot!r}")
     for flag, path in (("--out", args.out), ("--plot", args.plot)):
         if path is not None:
-            check_output_path(flag, path, "file")
+            claim_output(flag, path, "file")  # held until the command ends
     sets = {}
     for traffic in dict.fromkeys(args.traffic):
         sets[traffic] = sample_scenarios(traffic, args.n, args.seed, args.lane_width)

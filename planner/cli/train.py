@@ -88,13 +88,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from lc_env.validation import require_int
     from planner.catalog import load
-    from planner.io import check_output_path, claim_output
+    from planner.io import claim_output
     from planner.plotting import plot_training
     from planner.training import DataSpec, GateConfig, TrainConfig, train_models
     from planner.training.recipe import STAGE1, check_stage1
     from planner.training.summary import summary_rows, table
 
+    require_int("--seed", args.seed, minimum=0)  # as --data-seed is
     kw = {"p_hidden": args.p_hidden, "num_threads": args.threads}
     if args.residual_hidden is not None:
         kw["residual_hidden"] = tuple(args.residual_hidden)
@@ -124,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     for name in args.models:
         claim_output("--out", out / name, "dir", "planner")  # held until the command ends
     if args.figures is not None:
-        check_output_path("--figures", Path(args.figures) / "fig3.png", "file")
+        claim_output("--figures", Path(args.figures) / "fig3.png", "file")
     start = time.perf_counter()
     models = train_models(
         args.models,

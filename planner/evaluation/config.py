@@ -46,6 +46,11 @@ def own_profile(name: str) -> str | None:
     return SHIPPED[name].profile if name in SHIPPED else None
 
 
+MAX_EPISODES = 100_000_000
+"""Most episodes a study may have; the memory it needs is also checked before it runs
+(:func:`planner.evaluation.study.run_study`)."""
+
+
 @dataclass(frozen=True)
 class StudyArgs:
     """Arguments of the study (CleanRL-style typed arguments, validated on construction).
@@ -83,7 +88,7 @@ class StudyArgs:
     progress: bool = arg(True, "hide progress bars")
 
     def __post_init__(self) -> None:
-        require_int("episodes", self.episodes, minimum=1)
+        require_int("episodes", self.episodes, minimum=1, maximum=MAX_EPISODES)
         require_choice("traffic", self.traffic, TRAFFIC_SOURCES)
         require_choice("safety_check", self.safety_check, SAFETY_CHECKS)
         require_int("seed", self.seed, minimum=0)

@@ -144,9 +144,22 @@ def _import_object(path: str, argument: str) -> Any:
             obj = getattr(obj, part)
         except AttributeError:
             raise ValueError(f"{argument}: {module!r} has no attribute {attr!r}") from None
-    # A class or a factory function is called once; an instance is used as it is.
+    # A class or a factory function is called once, with no arguments; an instance is used as
+    # it is. Whatever comes out must have SB3's predict().
     if isinstance(obj, type) or (not hasattr(obj, "predict") and callable(obj)):
-        obj = obj()
+        what = "class" if isinstance(obj, type) else "function"
+        try:
+            obj = obj()
+        except Exception as exc:  # a class or function that is no policy factory
+            raise ValueError(
+                f"{argument}: {path!r} is a {what} that cannot be called without arguments "
+                f"({type(exc).__name__}: {str(exc)[:120]}); give a policy object or a factory"
+            ) from None
+    if not callable(getattr(obj, "predict", None)):
+        raise ValueError(
+            f"{argument}: {path!r} gives a {type(obj).__name__}, which has no predict(); give an "
+            "object with SB3's predict(observation, ...)"
+        )
     return obj
 
 

@@ -15,7 +15,10 @@ from lc_env.validation import require_int
 from planner.columns import ScenarioColumns
 from planner.io import atomic_write_text
 
-__all__ = ["ScenarioSample", "sample_scenarios", "summary_lines", "write_csv"]
+__all__ = ["MAX_SCENARIOS", "ScenarioSample", "sample_scenarios", "summary_lines", "write_csv"]
+
+MAX_SCENARIOS = 10_000_000
+"""Most scenarios :func:`sample_scenarios` draws (about 0.4 GB of arrays; ~15,000 a second)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,17 +39,21 @@ class ScenarioSample(ScenarioColumns):
 def sample_scenarios(
     traffic: str, n: int, seed: int = 0, lane_width: float = DEFAULT_LANE_WIDTH
 ) -> ScenarioSample:
-    """The scenarios of ``reset(seed=seed + i)`` for i < ``n`` on ``traffic``."""
-    n = require_int("n", n, minimum=1)
+    """The scenarios of ``reset(seed=seed + i)`` for i < ``n`` on ``traffic``: at most
+    :data:`MAX_SCENARIOS` (about 40 bytes each), seeds in [0, 2⁶³ − n) so that every seed is an
+    exact 64-bit integer."""
+    n = require_int("n", n, minimum=1, maximum=MAX_SCENARIOS)
+    seed = require_int("seed", seed, minimum=0, maximum=2**63 - 1 - n)
     env = LaneChangeEnv(traffic=traffic, lane_width=lane_width)
-    rows = []
+    X = np.empty((n, 3))
+    resamples = np.empty(n, dtype=np.int64)
     for i in range(n):
         env.reset(seed=seed + i)
         sc = env.scenario
-        rows.append((seed + i, sc.speed, sc.sx_min, sc.sx_max, sc.resamples))
+        X[i] = sc.speed, sc.sx_min, sc.sx_max
+        resamples[i] = sc.resamples
     env.close()
-    arr = np.array(rows, dtype=np.float64).reshape(-1, 5)
-    return ScenarioSample(arr[:, 0].astype(np.int64), arr[:, 1:4], arr[:, 4].astype(np.int64))
+    return ScenarioSample(seed + np.arange(n, dtype=np.int64), X, resamples)
 
 
 def summary_lines(name: str, s: ScenarioSample) -> list[str]:

@@ -29,6 +29,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -319,6 +320,7 @@ def run_study(args: StudyArgs) -> StudyResult:
     # Held from here: a second run into args.out fails at once, not after the episodes.
     with claimed_output("out", args.out, "dir", "benchmark"):
         policies, skipped = _resolve_policies(args)
+        _check_memory(args.episodes, len(policies))
         for name, why in skipped.items():
             print(f"skipping {name}: {why}")
         seeds = episode_seeds(args.seed, args.episodes)
@@ -348,6 +350,25 @@ def run_study(args: StudyArgs) -> StudyResult:
             (tmp / "run.json").write_text(json.dumps(run, indent=2) + "\n")
         wall = time.perf_counter() - t0
         return StudyResult(summary, per_policy, skipped, wall, out)
+
+
+BYTES_PER_EPISODE_AND_POLICY = 600
+"""Memory a study holds per episode and policy until it writes (measured: 8.2 kB per episode
+with the 15 default policies, from peak RSS at 20,000 and 100,000 episodes)."""
+
+
+def _check_memory(episodes: int, n_policies: int) -> None:
+    """Refuse, before any episode runs, a study that would not fit in the memory available."""
+    need = episodes * max(1, n_policies) * BYTES_PER_EPISODE_AND_POLICY
+    try:
+        free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):  # not available here: no check
+        return
+    if need > 0.8 * free:
+        raise ValueError(
+            f"episodes: {episodes} episodes of {n_policies} policies need about "
+            f"{need / 2**30:.1f} GiB, and {free / 2**30:.1f} GiB are free; run fewer episodes"
+        )
 
 
 def _args_dict(args: StudyArgs) -> dict[str, Any]:

@@ -94,9 +94,12 @@ def write_planner_artifact(
     weights: Mapping[str, np.ndarray],
     fields: Mapping[str, Any],
     metadata: Mapping[str, Any],
+    into_existing: bool = False,
 ) -> None:
     """Write an artifact of ``kind`` to directory ``path`` atomically (an earlier artifact at
-    ``path`` survives a failure). ``fields`` are stored in the given order after the weights."""
+    ``path`` survives a failure). ``fields`` are stored in the given order after the weights.
+    With ``into_existing`` the files go straight into the existing directory ``path`` (a
+    writer's own temporary directory, which it swaps in itself)."""
     tensors = {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in weights.items()}
     blob = st_save(tensors)
     meta: dict[str, Any] = {
@@ -112,10 +115,17 @@ def write_planner_artifact(
         "metadata": jsonable(dict(metadata)),
     }
     text = json.dumps(meta, indent=1, allow_nan=False) + "\n"
+
+    def write(directory: Path) -> None:
+        (directory / WEIGHTS_FILE).write_bytes(blob)
+        (directory / META_FILE).write_text(text, encoding="utf-8")
+        write_manifest(directory, (META_FILE, WEIGHTS_FILE))
+
+    if into_existing:
+        write(Path(path))
+        return
     with atomic_directory(path, "planner") as tmp:
-        (tmp / WEIGHTS_FILE).write_bytes(blob)
-        (tmp / META_FILE).write_text(text, encoding="utf-8")
-        write_manifest(tmp, (META_FILE, WEIGHTS_FILE))
+        write(tmp)
 
 
 def artifact_directory(path: str | os.PathLike[str]) -> Path:

@@ -290,6 +290,12 @@ class _PlannerBase:
         atomically: an earlier artifact there survives a failure."""
         write_planner_artifact(path, self.kind, self.weights, self.artifact_fields(), self.metadata)
 
+    def write_files(self, directory: str | os.PathLike[str]) -> None:
+        """Write this planner's artifact files straight into the existing ``directory`` (for a
+        writer that builds a larger output in its own temporary directory and swaps it in)."""
+        write_planner_artifact(directory, self.kind, self.weights, self.artifact_fields(),
+                               self.metadata, into_existing=True)  # fmt: skip
+
     @property
     def name(self) -> str:
         return str(self.metadata.get("name", self.kind))

@@ -7,17 +7,18 @@ survives a failure, two runs never write one path at once, and nothing a user pu
   never neither. Where the exchange is not available the old result is renamed aside first, and
   the next run puts it back if a kill fell between the two renames.
 - **Exclusive.** :func:`claim_output` (called by every command before its work starts) and the
-  writers take an exclusive ``flock`` on a lock file named after the output's absolute path, in
-  a per-user directory under the system's temporary directory; a second run into the same path
-  fails at once with one line naming the process that holds it. The lock dies with its process,
-  so a killed run never leaves it held.
+  writers take an exclusive ``flock`` on ``.<name>.lc-lock`` beside the output (opened without
+  following links, and checked to be a regular file of this user), so runs on one file system
+  exclude each other whatever their temporary directory, user or PID namespace; a second run
+  into the same path fails at once with one line naming the process that holds it. The lock
+  dies with its process, so a killed run never leaves it held. Threads of one process share it.
 - **Owned.** Every directory written here holds :data:`OUTPUT_MARKER`, a small JSON record of
-  the writer (``"benchmark"``, ``"planner"``, ``"agent"``, …) and of every file it wrote. A
-  directory is replaced only by the same writer, and only when it holds no file the record
-  does not list (a file the user added is never deleted). A marker of an earlier version (an
-  empty file) records neither; such a directory is replaced as before.
-- **Clean.** Temporary files and directories are named ``.<name>.lc-tmp-<pid>-<random>``; the
-  next run into the same path (holding its lock) removes those whose process is gone.
+  the writer (``"benchmark"``, ``"planner"``, ``"agent"``, …) and of every entry it wrote. A
+  directory is replaced only by the same writer, and only when it holds no entry the record
+  does not list (a file or folder the user added is never deleted). A marker of an earlier
+  version (an empty file) records neither, so such a directory is not replaced either.
+- **Clean.** Temporaries are named ``.<name>.lc-tmp-<pid>-<8 random characters>``; the next run
+  into the same path, holding its lock (so no live run is writing there), removes them.
 - **Checked first.** :func:`check_output_path` refuses, before any work and without creating
   anything: an empty path, a symbolic link (dangling or not), a device, FIFO or socket, a name
   too long for the temporary names beside it, a directory that is the working directory or
@@ -27,13 +28,14 @@ survives a failure, two runs never write one path at once, and nothing a user pu
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import ctypes
 import ctypes.util
 import errno
-import hashlib
 import json
 import os
+import re
 import shutil
 import stat
 import tempfile
@@ -50,6 +52,7 @@ __all__ = [
     "check_output_path",
     "claim_output",
     "claimed_output",
+    "claims_released",
     "release_output",
 ]
 
@@ -84,14 +87,14 @@ def _marker(directory: Path) -> dict | None:
 
 
 def _files_of(directory: Path) -> list[str]:
-    """Relative paths of the files under ``directory`` (links count as files), sorted."""
+    """Relative paths of every entry under ``directory``, sorted; a directory's ends in ``/``
+    (so an empty folder someone added counts too; links are not followed)."""
     out = []
     for root, dirs, files in os.walk(directory):
         rel = Path(root).relative_to(directory)
-        out += [str(rel / f) if str(rel) != "." else f for f in files]
-        out += [
-            str(rel / d) if str(rel) != "." else d for d in dirs if (Path(root) / d).is_symlink()
-        ]
+        prefix = "" if str(rel) == "." else f"{rel}/"
+        out += [f"{prefix}{f}" for f in files]
+        out += [f"{prefix}{d}" + ("" if (Path(root) / d).is_symlink() else "/") for d in dirs]
     return sorted(f for f in out if f != OUTPUT_MARKER)
 
 
@@ -99,6 +102,8 @@ def _check_name(where: str, target: Path) -> None:
     name = os.path.basename(os.path.abspath(target))  # "." and ".." name their directories
     if len(os.fsencode(name)) > MAX_NAME_BYTES:
         raise ValueError(f"{where}: the name is longer than {MAX_NAME_BYTES} bytes")
+    if len(os.fsencode(target.suffix)) > 16:  # a temporary file repeats the extension
+        raise ValueError(f"{where}: the extension is longer than 16 bytes")
     if len(os.fsencode(os.path.abspath(target))) > 3800:  # PATH_MAX is 4096 on Linux
         raise ValueError(f"{where}: the path is longer than 3800 bytes")
 
@@ -153,7 +158,10 @@ def _check_directory(where: str, target: Path, writer: str | None) -> None:
             "directory"
         )
     if not marker:  # an empty marker of an earlier version: writer and files unknown
-        return
+        raise ValueError(
+            f"{where} was written by an earlier lc-planner, which did not record its files; "
+            "delete it or choose another directory"
+        )
     if writer is not None and marker["writer"] != writer:
         raise ValueError(
             f"{where} holds a {marker['writer']} output; a {writer} output does not replace it "
@@ -170,62 +178,99 @@ def _check_directory(where: str, target: Path, writer: str | None) -> None:
 
 # ----------------------------------------------------------------------------- locking
 
-_HELD: dict[str, tuple[int, Path, int]] = {}  # absolute target → (fd, lock path, depth)
+_HELD: dict[str, list] = {}  # absolute target → [fd, lock path, depth, parents created]
+
+
+@atexit.register
+def _release_all() -> None:
+    """At exit, release what a command claimed for its whole run (its lock files go too)."""
+    for key in list(_HELD):
+        _HELD[key][2] = 1
+        _release(Path(key))
 
 
 def _lock_path(target: Path) -> Path:
-    key = hashlib.sha256(os.fsencode(os.path.realpath(target))).hexdigest()[:32]
-    uid = os.getuid() if hasattr(os, "getuid") else 0
-    return Path(tempfile.gettempdir()) / f"lc-planner-locks-{uid}" / key
+    return target.parent / f".{target.name}.lc-lock"
+
+
+def _open_lock(lock: Path) -> int:
+    """The lock file's descriptor: never through a link, and only a regular file of ours."""
+    flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(lock, flags, 0o600)
+    except OSError as exc:
+        raise ValueError(f"{lock}: cannot create the lock file ({exc.strerror})") from None
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode) or (hasattr(os, "getuid") and st.st_uid != os.getuid()):
+        os.close(fd)
+        raise ValueError(f"{lock}: not a regular file of this user; remove it")
+    return fd
 
 
 def _acquire(name: str, target: Path) -> None:
-    key = os.path.realpath(target)
+    key = str(target)
     if key in _HELD:
-        fd, lock, depth = _HELD[key]
-        _HELD[key] = (fd, lock, depth + 1)
+        _HELD[key][2] += 1
         return
     try:
         import fcntl
     except ImportError:  # not POSIX: no exclusion (docs/architecture.md)
-        _HELD[key] = (-1, Path(), 1)
+        _HELD[key] = [-1, None, 1, []]
         return
+    created = _make_parents(target.parent)
     lock = _lock_path(target)
-    lock.parent.mkdir(mode=0o700, exist_ok=True)
-    while True:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o600)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.read(fd, 32).decode(errors="replace").strip() or "?"
+    try:
+        while True:
+            fd = _open_lock(lock)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.read(fd, 64).decode(errors="replace").strip() or "?"
+                os.close(fd)
+                raise ValueError(
+                    f"{name} {str(target)!r} is being written by another lc-planner run "
+                    f"(pid {holder}); wait for it to finish or choose another path"
+                ) from None
+            try:  # the holder before us may have unlinked the file we opened: retry
+                same = os.stat(lock, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
             os.close(fd)
-            raise ValueError(
-                f"{name} {str(target)!r} is being written by another lc-planner run (pid "
-                f"{holder}); wait for it to finish or choose another path"
-            ) from None
-        try:  # the holder before us may have unlinked the file we opened: retry on a fresh one
-            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
-        except FileNotFoundError:
-            same = False
-        if same:
-            break
-        os.close(fd)
+    except BaseException:
+        _remove_parents(created)
+        raise
     os.ftruncate(fd, 0)
-    os.write(fd, str(os.getpid()).encode())
-    _HELD[key] = (fd, lock, 1)
+    os.write(fd, f"{os.getpid()} on {_host()}".encode())
+    _HELD[key] = [fd, lock, 1, created]
+
+
+def _host() -> str:
+    try:
+        return os.uname().nodename
+    except AttributeError:
+        return "?"
 
 
 def _release(target: Path) -> None:
-    key = os.path.realpath(target)
-    fd, lock, depth = _HELD[key]
-    if depth > 1:
-        _HELD[key] = (fd, lock, depth - 1)
+    key = str(target)
+    held = _HELD[key]
+    held[2] -= 1
+    if held[2] > 0:
         return
     del _HELD[key]
+    fd, lock, _, created = held
     if fd >= 0:
         with contextlib.suppress(OSError):
             os.unlink(lock)  # while still holding it: a waiter then retries on a new file
         os.close(fd)
+    _remove_parents(created)  # only those still empty: a failed run leaves none behind
+
+
+def _absolute(path: str | os.PathLike[str]) -> Path:
+    """``path`` made absolute once, so a later change of directory cannot move it."""
+    return Path(os.path.abspath(path))
 
 
 def claim_output(
@@ -234,10 +279,18 @@ def claim_output(
     """:func:`check_output_path`, then hold ``path``'s lock until :func:`release_output` (or
     the end of the process): a command calls it before its work, so that a second run into
     the same path fails at once rather than after minutes of work. The writers take the same
-    lock again (it is re-entrant within a process)."""
-    target = check_output_path(name, path, kind, writer)
+    lock again (it is re-entrant within a process). Creates ``path``'s missing parent
+    directories (the lock file lives there); releasing removes those still empty."""
+    check_output_path(name, path, kind, writer)
+    target = _absolute(path)
     _acquire(name, target)
-    return target
+    try:
+        _remove_stale(target, restore=kind == "dir")
+        check_output_path(name, target, kind, writer)  # as it is now that the lock is ours
+    except BaseException:
+        _release(target)
+        raise
+    return Path(path)
 
 
 @contextlib.contextmanager
@@ -247,16 +300,31 @@ def claimed_output(
     """:func:`claim_output` for the duration of a block (library functions that do long work
     before writing: the lock is released when they return)."""
     target = claim_output(name, path, kind, writer)
+    key = _absolute(target)  # now, before the block could change directory
     try:
         yield target
     finally:
-        release_output(target)
+        if str(key) in _HELD:
+            _release(key)
+
+
+@contextlib.contextmanager
+def claims_released() -> Iterator[None]:
+    """Release, when the block ends, every claim made inside it (a command's claims, held
+    "until the command ends", end with ``main()`` even when it runs inside a longer process)."""
+    before = set(_HELD)
+    try:
+        yield
+    finally:
+        for key in [k for k in _HELD if k not in before]:
+            _HELD[key][2] = 1
+            _release(Path(key))
 
 
 def release_output(path: str | os.PathLike[str]) -> None:
     """Release a lock taken by :func:`claim_output` (a no-op if none is held)."""
-    if os.path.realpath(Path(path)) in _HELD:
-        _release(Path(path))
+    if str(_absolute(path)) in _HELD:
+        _release(_absolute(path))
 
 
 @contextlib.contextmanager
@@ -312,40 +380,48 @@ def _swap_in(tmp: Path, target: Path) -> Path | None:
     # No exchange here: old aside, new in; a kill between the two is undone by the next run.
     old = target.parent / f".{target.name}{_OLD_TAG}{os.getpid()}-{os.urandom(4).hex()}"
     os.rename(target, old)
-    os.rename(tmp, target)
+    try:
+        os.rename(tmp, target)
+    except BaseException:
+        os.rename(old, target)  # the old result back at once
+        raise
     return old
 
 
-def _pid_alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OSError):
-        return True
-    return True
+_TMP_RANDOM = re.compile(r"\d+-[a-z0-9_]{8}")  # what mkstemp / mkdtemp add after our prefix
+_OLD_RANDOM = re.compile(r"\d+-[0-9a-f]{8}")
 
 
-def _remove_stale(target: Path) -> None:
-    """Remove the temporaries of killed runs into ``target`` (their process is gone), and put
-    back an old result that a kill left aside (``target`` absent). Called with the lock held."""
+def _remove_stale(target: Path, restore: bool) -> None:
+    """Remove what killed runs into ``target`` left beside it: temporaries named exactly as
+    this module names them (``.<name>.lc-tmp-<pid>-<8 characters>``, a file's suffix after
+    them). Called with ``target``'s lock held, so no live run is writing any of them. With
+    ``restore`` (a directory output) an old result that a kill left aside while ``target`` is
+    absent (``.<name>.lc-old-<pid>-<8 hex>`` with a JSON marker) is put back instead."""
     parent = target.parent
     if not parent.is_dir():
         return
-    prefixes = (f".{target.name}{_TMP_TAG}", f".{target.name}{_OLD_TAG}")
+    tmp_prefix, old_prefix = f".{target.name}{_TMP_TAG}", f".{target.name}{_OLD_TAG}"
     for entry in parent.iterdir():
-        tag = next((p for p in prefixes if entry.name.startswith(p)), None)
-        if tag is None or entry.is_symlink():
+        if entry.is_symlink():
             continue
-        pid = entry.name[len(tag) :].split("-", 1)[0]
-        if not pid.isdigit() or _pid_alive(int(pid)):
-            continue
-        if tag.endswith(_OLD_TAG) and not target.exists() and _marker(entry) is not None:
-            with contextlib.suppress(OSError):
-                os.rename(entry, target)  # the previous result, back where it was
+        name = entry.name
+        if name.startswith(tmp_prefix):
+            rest = name[len(tmp_prefix) :]
+            if target.suffix and entry.is_file() and rest.endswith(target.suffix):
+                rest = rest[: -len(target.suffix)]
+            if not _TMP_RANDOM.fullmatch(rest):
                 continue
+        elif name.startswith(old_prefix) and _OLD_RANDOM.fullmatch(name[len(old_prefix) :]):
+            marker = _marker(entry) if entry.is_dir() else None
+            if not marker:  # only a directory this module set aside has a JSON marker
+                continue
+            if restore and not (target.exists() or target.is_symlink()):
+                with contextlib.suppress(OSError):
+                    os.rename(entry, target)  # the previous result, back where it was
+                    continue
+        else:
+            continue
         if entry.is_dir():
             shutil.rmtree(entry, ignore_errors=True)
         else:
@@ -389,29 +465,31 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     ``path``, not the temporary file. Parent directories this call created are removed again if
     the block fails.
     """
-    target = check_output_path("output file", path, "file")
+    check_output_path("output file", path, "file")
+    target = _absolute(path)
     with _locked("output file", target):
-        _remove_stale(target)
-        created = _make_parents(target.parent)
-        fd, tmp = tempfile.mkstemp(prefix=_tmp_prefix(target), suffix=target.suffix,
-                                   dir=target.parent)  # fmt: skip
-        os.close(fd)
-        tmp_path = Path(tmp)
+        _remove_stale(target, restore=False)
+        check_output_path("output file", target, "file")
+        tmp_path = None
         try:
+            fd, tmp = tempfile.mkstemp(prefix=_tmp_prefix(target), suffix=target.suffix,
+                                       dir=target.parent)  # fmt: skip
+            os.close(fd)
+            tmp_path = Path(tmp)
             try:
                 yield tmp_path
             except OSError as exc:
                 if exc.filename is not None and Path(exc.filename) == tmp_path:
-                    raise OSError(exc.errno, exc.strerror, str(target)) from exc
+                    raise OSError(exc.errno, exc.strerror, str(path)) from exc
                 raise
             # mkstemp creates 0600 files; give the result the permissions a plain open() would.
             os.chmod(tmp_path, 0o666 & ~_umask())
             check_output_path("output file", target, "file")  # unchanged while we worked
             os.replace(tmp_path, target)
         except BaseException:
-            with contextlib.suppress(OSError):
-                tmp_path.unlink()
-            _remove_parents(created)
+            if tmp_path is not None:
+                with contextlib.suppress(OSError):
+                    tmp_path.unlink()
             raise
 
 
@@ -433,16 +511,18 @@ def atomic_directory(path: str | os.PathLike[str], writer: str = "output") -> It
     """Yield a fresh temporary directory that replaces ``path`` only if the block succeeds.
 
     ``writer`` names what writes it (``"benchmark"``, ``"planner"`` …): it is recorded in the
-    directory's marker with the files written, and an existing directory is replaced only by
+    directory's marker with the entries written, and an existing directory is replaced only by
     the same writer and only if it holds nothing else (module notes). An existing directory at
     ``path`` is swapped out only once the new one is complete, so a failed run leaves it intact.
     """
-    target = check_output_path("output directory", path, "dir", writer)
+    check_output_path("output directory", path, "dir", writer)
+    target = _absolute(path)
     with _locked("output directory", target):
-        _remove_stale(target)
-        created = _make_parents(target.parent)
-        tmp = Path(tempfile.mkdtemp(prefix=_tmp_prefix(target), dir=target.parent))
+        _remove_stale(target, restore=True)
+        check_output_path("output directory", target, "dir", writer)
+        tmp = None
         try:
+            tmp = Path(tempfile.mkdtemp(prefix=_tmp_prefix(target), dir=target.parent))
             yield tmp
             marker = {"format": MARKER_FORMAT, "format_version": 1, "writer": writer,
                       "files": _files_of(tmp)}  # fmt: skip
@@ -452,8 +532,8 @@ def atomic_directory(path: str | os.PathLike[str], writer: str = "output") -> It
             check_output_path("output directory", target, "dir", writer)  # still ours to replace
             old = _swap_in(tmp, target)
         except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            _remove_parents(created)
+            if tmp is not None:
+                shutil.rmtree(tmp, ignore_errors=True)
             raise
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)

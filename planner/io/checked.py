@@ -22,6 +22,7 @@ import json
 import math
 import os
 import re
+import stat
 from collections.abc import Collection, Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -138,11 +139,16 @@ def _read_regular(path: Path, role: str, max_bytes: int, size: int | None = None
         raise ValueError(
             f"{path}: {st.st_size} bytes, more than the {max_bytes} a {role} file may have"
         )
-    flags = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0)
+    # No link followed, and no blocking on a FIFO swapped in since the check: the open file
+    # itself must be the regular file checked.
+    flags = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
     try:
         fd = os.open(path, flags)
     except OSError as exc:
         raise ValueError(f"{path}: cannot be read ({exc.strerror})") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise ValueError(f"{path}: the {role} file is not a regular file")
     with os.fdopen(fd, "rb") as fh:
         data = fh.read(max_bytes + 1)
     if len(data) != st.st_size:

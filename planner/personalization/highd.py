@@ -212,11 +212,15 @@ def _numeric_column(
 
     unparsed = np.zeros(n, dtype=bool)
     try:
+        if any("_" in text for text in raw):  # float() reads "2_48" as 248
+            raise ValueError("underscore")
         vals = np.asarray(raw, dtype=np.float64)  # fast path: every cell parses
     except ValueError:
         vals = np.full(n, np.nan)
         for i, text in enumerate(raw):
             try:
+                if "_" in text:
+                    raise ValueError(text)
                 vals[i] = float(text)
             except ValueError:
                 unparsed[i] = True

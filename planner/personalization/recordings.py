@@ -33,6 +33,7 @@ import csv
 import io
 import math
 import os
+import stat
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -91,14 +92,24 @@ class Problem:
         return f"{head}{self.message}{got}"
 
 
+MAX_INPUT_BYTES = 2 * 2**30
+"""Largest record file read (2 GiB), checked before it is opened."""
+MAX_LISTED_PROBLEMS = 50
+"""Problems a :class:`RecordsError` message lists one per line; the rest are counted."""
+
+
 class RecordsError(ValueError):
-    """Input refused; :attr:`problems` holds every problem, the message lists one per line."""
+    """Input refused; :attr:`problems` holds every problem, the message lists the first
+    :data:`MAX_LISTED_PROBLEMS`, one per line, and counts the rest."""
 
     def __init__(self, problems: Sequence[Problem], hint: str = "") -> None:
         self.problems = tuple(problems)
         n = len(self.problems)
         head = f"{n} problem{'s' if n != 1 else ''} in the input{hint}:"
-        super().__init__("\n".join([head, *(str(p) for p in self.problems)]))
+        lines = [head, *(str(p) for p in self.problems[:MAX_LISTED_PROBLEMS])]
+        if n > MAX_LISTED_PROBLEMS:
+            lines.append(f"... and {n - MAX_LISTED_PROBLEMS} more problems")
+        super().__init__("\n".join(lines))
 
 
 def parse_timestamp(value: object) -> float:
@@ -111,6 +122,8 @@ def parse_timestamp(value: object) -> float:
     else:
         text = str(value).strip()
         try:
+            if "_" in text:  # float() would read "1_700" as 1700
+                raise ValueError(text)
             t = float(text)
         except ValueError:
             try:
@@ -296,6 +309,8 @@ def _number(text: str | None) -> tuple[float | None, str | None, str | None]:
     """Parse one cell: (value, problem message, problem kind)."""
     if text is None or text.strip() == "":
         return None, "missing value", "missing value"
+    if "_" in text:  # Python's float() reads "2_48" as 248: a CSV number has no underscores
+        return None, "not a number", "non-numeric"
     try:
         v = float(text)
     except ValueError:
@@ -346,7 +361,17 @@ def read_csv_table(path: Path, problems: list[Problem]) -> CsvTable | None:
     missing, unreadable, empty or not CSV."""
     name = str(path)
     try:
-        fh = open(path, newline="", encoding="utf-8-sig")
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):  # a FIFO, a device such as /dev/zero, a directory
+            problems.append(Problem(name, None, None, None, "not a regular file", "file"))
+            return None
+        if st.st_size > MAX_INPUT_BYTES:
+            problems.append(Problem(name, None, None, None,
+                                    f"larger than {MAX_INPUT_BYTES // 2**30} GiB", "file"))  # fmt: skip
+            return None
+        # A byte that is not UTF-8 spoils its cell (that row is refused, or skipped with
+        # --skip-invalid), not the whole file.
+        fh = open(path, newline="", encoding="utf-8-sig", errors="replace")
     except FileNotFoundError:
         problems.append(Problem(name, None, None, None, "file not found", "file"))
         return None

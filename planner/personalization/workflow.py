@@ -214,7 +214,7 @@ def _write_outputs(
     out: Path, planner: GatedPlanner, report: dict, records: RecordSet, splits: _Splits
 ) -> dict[str, Path]:
     with atomic_directory(out, "personalize") as tmp:
-        planner.save(tmp)
+        planner.write_files(tmp)  # no nested swap: this directory is swapped in as a whole
         write_json(report, tmp / "report.json")
         write_gate_figure(planner, splits.train, splits.val, splits.test, tmp / "gate_region.png")
         records.to_csv(tmp / "records.csv")

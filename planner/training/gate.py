@@ -83,6 +83,10 @@ WEIGHTINGS = ("none", "error")
 """How the error-winner gate weighs its rows (see the module notes)."""
 
 
+MAX_TAU_VALUES = 10_000
+"""Most thresholds on the τ grid (each is one pass over the gate's validation rows)."""
+
+
 @dataclass(frozen=True)
 class GateConfig:
     """Settings of the gate and of the τ search (paper §IV.A defaults).
@@ -126,6 +130,12 @@ class GateConfig:
             )
         if self.tau_step <= 0:
             raise ValueError(f"tau_step must be > 0, got {self.tau_step!r}")
+        if (self.tau_max - self.tau_min) / self.tau_step > MAX_TAU_VALUES:  # each τ: one pass
+            raise ValueError(
+                f"tau_step {self.tau_step!r} makes more than {MAX_TAU_VALUES} thresholds in "
+                f"[{self.tau_min}, {self.tau_max}]; use a step of at least "
+                f"{(self.tau_max - self.tau_min) / MAX_TAU_VALUES:.2g}"
+            )
         if self.varpi <= 0:
             raise ValueError(f"varpi must be > 0, got {self.varpi!r}")
         if self.delta < 0:
