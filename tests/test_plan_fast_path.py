@@ -235,3 +235,15 @@ def test_the_blas_limit_is_shared_by_concurrent_callers_and_restored():
 def test_scalar_exhaustive_search_checks_its_options(kwargs, match):
     with pytest.raises(ValueError, match=match):
         exhaustive_search(30.0, 10.0, 100.0, 1.0, **kwargs)
+
+
+def test_long_batches_run_in_chunks_with_the_same_result(monkeypatch):
+    from planner.inference import planners as planners_module
+
+    X = off_grid_scenarios(5_000, 9)
+    for name in ("planner-pcomf", "planner-pcomf-plus"):
+        p = planner.load_pretrained(name)
+        whole = p.plan_batch(X)
+        monkeypatch.setattr(planners_module, "CHUNK_ROWS", 1_000)
+        assert np.abs(p.plan_batch(X) - whole).max() <= 1e-4  # float32 blocks: rounding only
+        monkeypatch.undo()

@@ -16,7 +16,7 @@ SCRIPTS = sorted(p.stem for p in RESEARCH.glob("*.py"))
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 13
+    assert len(SCRIPTS) == 14
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -167,3 +167,8 @@ def test_planning_spread(tmp_path, capsys):
     s = doc["summary"]["speedup_vs_exhaustive/quiet"]
     assert s["min"] <= s["median"] <= s["max"] and 0 <= s["met"] <= 2
     assert "runs meeting the target" in capsys.readouterr().out
+
+
+def test_plan_batch_memory(capsys):
+    assert load_script("plan_batch_memory").main(["--rows", "3000", "--models", "benchmark-1"]) == 0
+    assert "| benchmark-1 | 3000 |" in capsys.readouterr().out

@@ -154,6 +154,10 @@ def _mlp(layers: list[tuple], h: np.ndarray, relu_last: bool) -> np.ndarray:
     return h
 
 
+CHUNK_ROWS = 1 << 18
+"""Rows :meth:`_PlannerBase.plan_batch` plans at a time (262,144: a few tens of MB)."""
+
+
 class _PlannerBase:
     """Shared machinery: input checks, the numpy backbone, clamping, SB3 ``predict``, saving."""
 
@@ -207,7 +211,20 @@ class _PlannerBase:
 
     def _plan_columns(self, XT: np.ndarray) -> np.ndarray:
         """S_x (m) for validated XT (3, N): the plan-time path, or the float64 reference where
-        it is not finite (inputs so large that float32 overflows)."""
+        it is not finite (inputs so large that float32 overflows). Batches longer than
+        :data:`CHUNK_ROWS` run chunk by chunk, so the working memory stays bounded (measured:
+        56 bytes a row for planner-pcomf, 216 for a -plus planner, whose residual head keeps
+        h_K for a chunk) beyond the 8-byte result."""
+        n = XT.shape[1]
+        if n <= CHUNK_ROWS:
+            return self._plan_chunk(XT)
+        out = np.empty(n)
+        for s in range(0, n, CHUNK_ROWS):
+            e = min(n, s + CHUNK_ROWS)
+            out[s:e] = self._plan_chunk(np.ascontiguousarray(XT[:, s:e]))
+        return out
+
+    def _plan_chunk(self, XT: np.ndarray) -> np.ndarray:
         sx = self._net.plan_batch(XT)
         if not np.isfinite(sx).all():
             sx = self._reference_details(np.ascontiguousarray(XT.T)).sx
