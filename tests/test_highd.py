@@ -208,3 +208,27 @@ def test_config_validation():
         ExtractionConfig(speed_fraction=1.5)
     with pytest.raises(ValueError, match="out_of_range"):
         ExtractionConfig(out_of_range="clip")
+
+
+@pytest.mark.parametrize("rate", ["1e-300", "1e300", "0.5"])
+def test_absurd_frame_rates_are_refused(tmp_path, rate):
+    tracks = write_highd_recording(tmp_path, mirrored_pair())
+    ((_, _, recmeta),) = recording_files(tracks)
+    rewrite(recmeta, lambda rows: rows[1].__setitem__(rows[0].index("frameRate"), rate))
+    with pytest.raises(RecordsError, match="frameRate.*must be in"):
+        read_highd(tracks)
+
+
+def test_a_vehicle_listed_twice_in_tracks_meta_is_refused(tmp_path):
+    tracks = write_highd_recording(tmp_path, mirrored_pair())
+    ((_, meta, _),) = recording_files(tracks)
+
+    def duplicate(rows):
+        dup = list(rows[1])
+        col = rows[0].index("drivingDirection")
+        dup[col] = "1" if dup[col] == "2" else "2"  # the same id, the other direction
+        rows.append(dup)
+
+    rewrite(meta, duplicate)
+    with pytest.raises(RecordsError, match="appears more than once in tracksMeta"):
+        read_highd(tracks)

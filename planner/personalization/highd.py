@@ -98,6 +98,8 @@ __all__ = [
 TRACKS_COLUMNS = ("frame", "id", "x", "y", "width", "height", "xVelocity", "yVelocity", "laneId")
 TRACKS_META_COLUMNS = ("id", "drivingDirection")
 RECORDING_META_COLUMNS = ("frameRate",)
+FRAME_RATE_HZ = (1.0, 1000.0)
+"""The frame rates accepted (highD's is 25 Hz): beyond them durations are absurd."""
 OUT_OF_RANGE_POLICIES = ("widen", "reject")
 
 
@@ -333,6 +335,14 @@ def _vehicle_meta(meta: _Columns, meta_path: Path, problems: list[Problem]) -> _
             )
             out.bad.add(int(vid))
             continue
+        if int(vid) in out.directions or int(vid) in out.bad:  # an id listed twice
+            problems.append(
+                Problem(str(meta_path), f"row {meta.lines[i]}", "id", repr(vid),
+                        "vehicle id appears more than once in tracksMeta", "duplicate id")
+            )  # fmt: skip
+            out.bad.add(int(vid))
+            out.directions.pop(int(vid), None)
+            continue
         out.directions[int(vid)] = int(dd)
         if "class" in meta.columns:
             out.vclass[int(vid)] = str(meta.columns["class"][i])
@@ -391,6 +401,13 @@ def _read_tables(paths: tuple[Path, Path, Path], classes, problems: list[Problem
     if rec is not None and len(rec.bad) == 0:
         problems.append(Problem(str(rec_path), None, None, None, "no rows", "file"))
         rec = None
+    if rec is not None and not rec.bad[0]:
+        rate = float(rec.columns["frameRate"][0])
+        if not FRAME_RATE_HZ[0] <= rate <= FRAME_RATE_HZ[1]:  # highD records at 25 Hz
+            problems.append(Problem(str(rec_path), "row 2", "frameRate", repr(rate),
+                                    f"must be in [{FRAME_RATE_HZ[0]:g}, {FRAME_RATE_HZ[1]:g}] Hz",
+                                    "bad frame rate"))  # fmt: skip
+            rec = None
     if meta is not None and classes is not None and "class" not in meta.columns:
         msg = "missing column (needed to filter by class)"
         problems.append(Problem(str(meta_path), None, "class", None, msg, "missing column"))
