@@ -16,7 +16,7 @@ SCRIPTS = sorted(p.stem for p in RESEARCH.glob("*.py"))
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 14
+    assert len(SCRIPTS) == 15
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -172,3 +172,11 @@ def test_planning_spread(tmp_path, capsys):
 def test_plan_batch_memory(capsys):
     assert load_script("plan_batch_memory").main(["--rows", "3000", "--models", "benchmark-1"]) == 0
     assert "| benchmark-1 | 3000 |" in capsys.readouterr().out
+
+
+def test_kill_study(tmp_path, capsys):
+    out = tmp_path / "k.json"
+    argv = ["--kills", "2", "--episodes", "3000", "--delay", "0.2", "1.0", "--json", str(out)]
+    assert load_script("kill_study").main(argv) == 0
+    doc = json.loads(out.read_text())
+    assert doc["states"] == {"complete": 2} and doc["stray_entries_after_the_next_run"] == []
