@@ -233,7 +233,7 @@ def test_long_extensions_and_a_plot_inside_out_are_refused_up_front(tmp_path, ca
     assert "extension is longer" in capsys.readouterr().err
     argv = ["datasets", "--out", str(tmp_path / "DS"), "--plot", str(tmp_path / "DS" / "f.png")]
     assert main(argv) == 2
-    assert "must not be inside --out" in capsys.readouterr().err
+    assert "inside one another" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
 
 

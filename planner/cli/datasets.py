@@ -27,21 +27,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import os
-    from pathlib import Path
 
     from planner.datasets import make_dataset, write_datasets
-    from planner.io import claim_output
+    from planner.io import check_distinct_outputs, claim_output
     from planner.plotting import plot_datasets
 
     if args.out is None and args.plot is None:
         raise ValueError("nothing to do: give --out DIR and/or --plot FILE.png")
     if args.plot is not None and not str(args.plot).lower().endswith(".png"):
         raise ValueError(f"--plot must name a .png file, got {args.plot!r}")
-    if args.out is not None and args.plot is not None:
-        out, plot = Path(os.path.abspath(args.out)), Path(os.path.abspath(args.plot))
-        if out in plot.parents:  # the next run would find a file it did not list there
-            raise ValueError(f"--plot {args.plot!r} must not be inside --out {args.out!r}")
+    check_distinct_outputs({"--out": args.out, "--plot": args.plot})
     # Held until the command ends: a second run into the same paths fails at once.
     if args.out is not None:
         claim_output("--out", args.out, "dir", "datasets")

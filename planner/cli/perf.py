@@ -32,10 +32,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from planner.io import claim_output
+    from planner.io import check_distinct_outputs, claim_output
     from planner.perf.harness import PerfArgs, run_perf
     from planner.perf.report import report
 
+    check_distinct_outputs({"--json": args.json, "--markdown": args.markdown})
     for flag, path in (("--json", args.json), ("--markdown", args.markdown)):
         if path is not None and not path.strip():
             raise ValueError(f"{flag} must be a file path, got {path!r}")

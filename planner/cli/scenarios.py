@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
         summary_lines,
         write_csv,
     )
-    from planner.io import claim_output
+    from planner.io import check_distinct_outputs, claim_output
     from planner.plotting import plot_scenarios
 
     require_int("--n", args.n, minimum=1, maximum=MAX_SCENARIOS)
@@ -46,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     require_positive("--lane-width", args.lane_width)
     if args.plot is not None and not str(args.plot).lower().endswith(".png"):
         raise ValueError(f"--plot must name a .png file, got {args.plot!r}")
+    check_distinct_outputs({"--out": args.out, "--plot": args.plot})
     for flag, path in (("--out", args.out), ("--plot", args.plot)):
         if path is not None:
             claim_output(flag, path, "file")  # held until the command ends

@@ -26,6 +26,7 @@ policies) and the figures ``fig5_monte_carlo.png`` and ``fig4_representative_cas
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -357,12 +358,25 @@ BYTES_PER_EPISODE_AND_POLICY = 600
 with the 15 default policies, from peak RSS at 20,000 and 100,000 episodes)."""
 
 
+def _available_memory() -> int | None:
+    """Bytes the system can give without swapping (Linux's MemAvailable, which counts the page
+    cache it would drop; MemFree would not), else free pages, else None."""
+    with contextlib.suppress(OSError, ValueError, IndexError):
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
 def _check_memory(episodes: int, n_policies: int) -> None:
     """Refuse, before any episode runs, a study that would not fit in the memory available."""
     need = episodes * max(1, n_policies) * BYTES_PER_EPISODE_AND_POLICY
-    try:
-        free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (AttributeError, ValueError, OSError):  # not available here: no check
+    free = _available_memory()
+    if free is None:  # not known here: no check
         return
     if need > 0.8 * free:
         raise ValueError(

@@ -212,26 +212,26 @@ class _PlannerBase:
     def _plan_columns(self, XT: np.ndarray) -> np.ndarray:
         """S_x (m) for validated XT (3, N): the plan-time path, or the float64 reference where
         it is not finite (inputs so large that float32 overflows). Batches longer than
-        :data:`CHUNK_ROWS` run chunk by chunk, so the working memory stays bounded (measured:
-        56 bytes a row for planner-pcomf, 216 for a -plus planner, whose residual head keeps
-        h_K for a chunk) beyond the 8-byte result."""
+        :data:`CHUNK_ROWS` run chunk by chunk, so the working memory is one chunk's beyond the
+        validated input and the result (measured for 10⁷ rows: 33.5 bytes a row in all for
+        planner-pcomf, 37.7 for planner-pcomf-plus; docs/performance.md)."""
         n = XT.shape[1]
         if n <= CHUNK_ROWS:
             return self._plan_chunk(XT)
         out = np.empty(n)
         for s in range(0, n, CHUNK_ROWS):
             e = min(n, s + CHUNK_ROWS)
-            out[s:e] = self._plan_chunk(np.ascontiguousarray(XT[:, s:e]))
+            out[s:e] = self._plan_chunk(np.ascontiguousarray(XT[:, s:e]), s)
         return out
 
-    def _plan_chunk(self, XT: np.ndarray) -> np.ndarray:
+    def _plan_chunk(self, XT: np.ndarray, offset: int = 0) -> np.ndarray:
         sx = self._net.plan_batch(XT)
         if not np.isfinite(sx).all():
             sx = self._reference_details(np.ascontiguousarray(XT.T)).sx
             if np.isnan(sx).any():  # a broken planner: say so rather than return NaN
                 row = int(np.argmax(np.isnan(sx)))
                 raise ValueError(
-                    f"{self.name}: the planner gives NaN for X[{row}] = {XT[:, row].tolist()}"
+                    f"{self.name}: the planner gives NaN for X[{offset + row}] = {XT[:, row].tolist()}"
                 )
         return sx
 

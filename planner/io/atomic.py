@@ -39,6 +39,7 @@ import re
 import shutil
 import stat
 import tempfile
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -49,6 +50,7 @@ __all__ = [
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_text",
+    "check_distinct_outputs",
     "check_output_path",
     "claim_output",
     "claimed_output",
@@ -62,6 +64,17 @@ MARKER_FORMAT = "lc-planner/output"
 MAX_NAME_BYTES = 200
 """Longest output file or directory name (bytes): the temporary names beside it add up to ~40
 characters, and a file system allows 255."""
+# What each writer of an earlier version put in a directory with an empty marker: such a
+# directory may be replaced by the same writer when it holds nothing else.
+_LEGACY_FILES = {
+    "planner": re.compile(r"planner\.json|weights\.safetensors"),
+    "agent": re.compile(r"agent\.json|model\.zip"),
+    "benchmark": re.compile(r"episodes\.csv|summary\.(json|md)|run\.json|fig[0-9][a-z0-9_]*\.png"),
+    "datasets": re.compile(r"[a-z0-9_-]+\.csv"),
+    "personalize": re.compile(
+        r"planner\.json|weights\.safetensors|report\.(md|json)|gate_region\.png|records\.csv"
+    ),
+}
 _TMP_TAG = ".lc-tmp-"
 _OLD_TAG = ".lc-old-"
 
@@ -98,11 +111,11 @@ def _files_of(directory: Path) -> list[str]:
     return sorted(f for f in out if f != OUTPUT_MARKER)
 
 
-def _check_name(where: str, target: Path) -> None:
+def _check_name(where: str, target: Path, kind: str) -> None:
     name = os.path.basename(os.path.abspath(target))  # "." and ".." name their directories
     if len(os.fsencode(name)) > MAX_NAME_BYTES:
         raise ValueError(f"{where}: the name is longer than {MAX_NAME_BYTES} bytes")
-    if len(os.fsencode(target.suffix)) > 16:  # a temporary file repeats the extension
+    if kind == "file" and len(os.fsencode(target.suffix)) > 16:  # repeated in the temporary
         raise ValueError(f"{where}: the extension is longer than 16 bytes")
     if len(os.fsencode(os.path.abspath(target))) > 3800:  # PATH_MAX is 4096 on Linux
         raise ValueError(f"{where}: the path is longer than 3800 bytes")
@@ -120,7 +133,7 @@ def check_output_path(
         raise ValueError(f"{name}: an output path is needed, got {path!r}")
     target = Path(path)
     where = f"{name} {str(target)!r}"
-    _check_name(where, target)
+    _check_name(where, target, kind)
     if target.is_symlink():
         raise ValueError(f"{where} is a symbolic link; give the path it should be written to")
     if target.exists():
@@ -157,11 +170,16 @@ def _check_directory(where: str, target: Path, writer: str | None) -> None:
             f"{where} exists and holds files lc-planner did not write; choose a new or empty "
             "directory"
         )
-    if not marker:  # an empty marker of an earlier version: writer and files unknown
-        raise ValueError(
-            f"{where} was written by an earlier lc-planner, which did not record its files; "
-            "delete it or choose another directory"
-        )
+    if not marker:  # an empty marker of an earlier version: writer and files not recorded
+        known = _LEGACY_FILES.get(writer or "")
+        unknown = [f for f in _files_of(target) if known is None or not known.fullmatch(f)]
+        if unknown:
+            raise ValueError(
+                f"{where} was written by an earlier lc-planner, which did not record its files, "
+                f"and holds {', '.join(unknown[:5])}, which a {writer or 'lc-planner'} output "
+                "does not have; move them or choose another directory"
+            )
+        return
     if writer is not None and marker["writer"] != writer:
         raise ValueError(
             f"{where} holds a {marker['writer']} output; a {writer} output does not replace it "
@@ -178,15 +196,24 @@ def _check_directory(where: str, target: Path, writer: str | None) -> None:
 
 # ----------------------------------------------------------------------------- locking
 
-_HELD: dict[str, list] = {}  # absolute target → [fd, lock path, depth, parents created]
+_HELD: dict[str, list] = {}  # key (_key) → [fd, lock path, depth, parents created]
+_CLAIMS: list[str] = []  # keys taken by claim_output, in order (claims_released pops them)
+_GUARD = threading.RLock()  # _HELD and _CLAIMS are shared by the process's threads
 
 
 @atexit.register
 def _release_all() -> None:
-    """At exit, release what a command claimed for its whole run (its lock files go too)."""
-    for key in list(_HELD):
-        _HELD[key][2] = 1
-        _release(Path(key))
+    """At exit, release what a command claimed for its whole run (its lock files go too),
+    the last claimed first so that a parent directory they share can go too."""
+    with _GUARD:
+        for key in reversed(list(_HELD)):
+            _HELD[key][2] = 1
+            _release_key(key)
+
+
+def _key(target: Path) -> str:
+    """One key per file whatever its spelling: the real path of its parent, and its name."""
+    return os.path.join(os.path.realpath(target.parent), target.name)
 
 
 def _lock_path(target: Path) -> Path:
@@ -194,56 +221,70 @@ def _lock_path(target: Path) -> Path:
 
 
 def _open_lock(lock: Path) -> int:
-    """The lock file's descriptor: never through a link, and only a regular file of ours."""
+    """The lock file's descriptor: never through a link, and only a regular file of ours with
+    no other name (a planted hard link to a user's file must not be truncated)."""
     flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
     try:
         fd = os.open(lock, flags, 0o600)
     except OSError as exc:
         raise ValueError(f"{lock}: cannot create the lock file ({exc.strerror})") from None
     st = os.fstat(fd)
-    if not stat.S_ISREG(st.st_mode) or (hasattr(os, "getuid") and st.st_uid != os.getuid()):
+    uid = os.getuid() if hasattr(os, "getuid") else st.st_uid
+    if not stat.S_ISREG(st.st_mode) or st.st_uid != uid or st.st_nlink != 1:
         os.close(fd)
-        raise ValueError(f"{lock}: not a regular file of this user; remove it")
+        raise ValueError(
+            f"{lock}: not a lock file of this user (owner uid {st.st_uid}, {st.st_nlink} links); "
+            "remove it or choose another path"
+        )
     return fd
 
 
-def _acquire(name: str, target: Path) -> None:
-    key = str(target)
-    if key in _HELD:
-        _HELD[key][2] += 1
-        return
-    try:
-        import fcntl
-    except ImportError:  # not POSIX: no exclusion (docs/architecture.md)
-        _HELD[key] = [-1, None, 1, []]
-        return
-    created = _make_parents(target.parent)
-    lock = _lock_path(target)
-    try:
-        while True:
-            fd = _open_lock(lock)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                holder = os.read(fd, 64).decode(errors="replace").strip() or "?"
+def _acquire(name: str, target: Path) -> bool:
+    """Take ``target``'s lock (re-entrant); True when this call took it (depth 0 → 1)."""
+    key = _key(target)
+    with _GUARD:
+        if key in _HELD:
+            _HELD[key][2] += 1
+            return False
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: no exclusion (docs/architecture.md)
+            _HELD[key] = [-1, None, 1, []]
+            return True
+        created = _make_parents(target.parent)
+        lock = _lock_path(target)
+        fd = -1
+        try:
+            while True:
+                fd = _open_lock(lock)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    holder = os.read(fd, 64).decode(errors="replace").strip() or "?"
+                    os.close(fd)
+                    fd = -1
+                    raise ValueError(
+                        f"{name} {str(target)!r} is being written by another lc-planner run "
+                        f"(pid {holder}); wait for it to finish or choose another path"
+                    ) from None
+                try:  # the holder before us may have unlinked the file we opened: retry
+                    same = os.stat(lock, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
+                except FileNotFoundError:
+                    same = False
+                if same:
+                    break
                 os.close(fd)
-                raise ValueError(
-                    f"{name} {str(target)!r} is being written by another lc-planner run "
-                    f"(pid {holder}); wait for it to finish or choose another path"
-                ) from None
-            try:  # the holder before us may have unlinked the file we opened: retry
-                same = os.stat(lock, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
-            except FileNotFoundError:
-                same = False
-            if same:
-                break
-            os.close(fd)
-    except BaseException:
-        _remove_parents(created)
-        raise
-    os.ftruncate(fd, 0)
-    os.write(fd, f"{os.getpid()} on {_host()}".encode())
-    _HELD[key] = [fd, lock, 1, created]
+                fd = -1
+            with contextlib.suppress(OSError):  # who holds it: for the other run's message
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()} on {_host()}".encode())
+        except BaseException:
+            if fd >= 0:
+                os.close(fd)
+            _remove_parents(created)
+            raise
+        _HELD[key] = [fd, lock, 1, created]
+        return True
 
 
 def _host() -> str:
@@ -254,18 +295,24 @@ def _host() -> str:
 
 
 def _release(target: Path) -> None:
-    key = str(target)
-    held = _HELD[key]
-    held[2] -= 1
-    if held[2] > 0:
-        return
-    del _HELD[key]
-    fd, lock, _, created = held
-    if fd >= 0:
-        with contextlib.suppress(OSError):
-            os.unlink(lock)  # while still holding it: a waiter then retries on a new file
-        os.close(fd)
-    _remove_parents(created)  # only those still empty: a failed run leaves none behind
+    _release_key(_key(target))
+
+
+def _release_key(key: str) -> None:
+    with _GUARD:
+        held = _HELD.get(key)
+        if held is None:
+            return
+        held[2] -= 1
+        if held[2] > 0:
+            return
+        del _HELD[key]
+        fd, lock, _, created = held
+        if fd >= 0:
+            with contextlib.suppress(OSError):
+                os.unlink(lock)  # while still holding it: a waiter then retries on a new file
+            os.close(fd)
+        _remove_parents(created)  # only those still empty: a failed run leaves none behind
 
 
 def _absolute(path: str | os.PathLike[str]) -> Path:
@@ -283,14 +330,33 @@ def claim_output(
     directories (the lock file lives there); releasing removes those still empty."""
     check_output_path(name, path, kind, writer)
     target = _absolute(path)
-    _acquire(name, target)
+    first = _acquire(name, target)
     try:
-        _remove_stale(target, restore=kind == "dir")
+        if first:
+            _remove_stale(target, restore=kind == "dir")
         check_output_path(name, target, kind, writer)  # as it is now that the lock is ours
     except BaseException:
         _release(target)
         raise
+    with _GUARD:
+        _CLAIMS.append(_key(target))
     return Path(path)
+
+
+def check_distinct_outputs(outputs: dict[str, str | os.PathLike[str] | None]) -> None:
+    """Refuse two flags (``{flag: path}``, None skipped) that name the same file or directory
+    (however spelt), or a file inside a directory output."""
+    seen: dict[str, str] = {}
+    for flag, path in outputs.items():
+        if path is None or str(path) == "":
+            continue
+        real = os.path.realpath(path)
+        for other, other_real in seen.items():
+            if real == other_real:
+                raise ValueError(f"{flag} and {other} name the same path, {str(path)!r}")
+            if real.startswith(other_real + os.sep) or other_real.startswith(real + os.sep):
+                raise ValueError(f"{flag} {str(path)!r} and {other} are inside one another")
+        seen[flag] = real
 
 
 @contextlib.contextmanager
@@ -300,40 +366,51 @@ def claimed_output(
     """:func:`claim_output` for the duration of a block (library functions that do long work
     before writing: the lock is released when they return)."""
     target = claim_output(name, path, kind, writer)
-    key = _absolute(target)  # now, before the block could change directory
+    key = _key(_absolute(target))  # now, before the block could change directory
     try:
         yield target
     finally:
-        if str(key) in _HELD:
-            _release(key)
+        _drop_claim(key)
+
+
+def _drop_claim(key: str) -> None:
+    with _GUARD:
+        if key in _CLAIMS:
+            del _CLAIMS[len(_CLAIMS) - 1 - _CLAIMS[::-1].index(key)]
+            _release_key(key)
 
 
 @contextlib.contextmanager
 def claims_released() -> Iterator[None]:
-    """Release, when the block ends, every claim made inside it (a command's claims, held
-    "until the command ends", end with ``main()`` even when it runs inside a longer process)."""
-    before = set(_HELD)
+    """Release, when the block ends, the claims :func:`claim_output` made inside it (once
+    each, the last first), so that a command's claims, held "until the command ends", end
+    with ``main()`` even inside a longer process; writers' own locks are not touched."""
+    with _GUARD:
+        mark = len(_CLAIMS)
     try:
         yield
     finally:
-        for key in [k for k in _HELD if k not in before]:
-            _HELD[key][2] = 1
-            _release(Path(key))
+        with _GUARD:
+            added = _CLAIMS[mark:]
+            del _CLAIMS[mark:]
+            for key in reversed(added):
+                _release_key(key)
 
 
 def release_output(path: str | os.PathLike[str]) -> None:
-    """Release a lock taken by :func:`claim_output` (a no-op if none is held)."""
-    if str(_absolute(path)) in _HELD:
-        _release(_absolute(path))
+    """Release a claim taken by :func:`claim_output` (a no-op if none is held)."""
+    _drop_claim(_key(_absolute(path)))
 
 
 @contextlib.contextmanager
-def _locked(name: str, target: Path) -> Iterator[None]:
-    _acquire(name, target)
+def _locked(name: str, target: Path) -> Iterator[bool]:
+    """Hold ``target``'s lock for the block; yields whether this took it (not re-entered)."""
+    key = _key(target)
+    first = _acquire(name, target)
     try:
-        yield
+        yield first
     finally:
-        _release(target)
+        _release_key(key)
 
 
 # ----------------------------------------------------------------------------- replacing
@@ -402,10 +479,17 @@ def _remove_stale(target: Path, restore: bool) -> None:
     if not parent.is_dir():
         return
     tmp_prefix, old_prefix = f".{target.name}{_TMP_TAG}", f".{target.name}{_OLD_TAG}"
+    mine = f"{os.getpid()}-"
+    uid = os.getuid() if hasattr(os, "getuid") else None
     for entry in parent.iterdir():
         if entry.is_symlink():
             continue
         name = entry.name
+        with contextlib.suppress(OSError):  # another user's entry is not ours to touch
+            if uid is not None and entry.lstat().st_uid != uid:
+                continue
+        if name.startswith((tmp_prefix + mine, old_prefix + mine)):  # this process's own
+            continue
         if name.startswith(tmp_prefix):
             rest = name[len(tmp_prefix) :]
             if target.suffix and entry.is_file() and rest.endswith(target.suffix):
@@ -467,8 +551,9 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """
     check_output_path("output file", path, "file")
     target = _absolute(path)
-    with _locked("output file", target):
-        _remove_stale(target, restore=False)
+    with _locked("output file", target) as first:
+        if first:
+            _remove_stale(target, restore=False)
         check_output_path("output file", target, "file")
         tmp_path = None
         try:
@@ -517,8 +602,9 @@ def atomic_directory(path: str | os.PathLike[str], writer: str = "output") -> It
     """
     check_output_path("output directory", path, "dir", writer)
     target = _absolute(path)
-    with _locked("output directory", target):
-        _remove_stale(target, restore=True)
+    with _locked("output directory", target) as first:
+        if first:
+            _remove_stale(target, restore=True)
         check_output_path("output directory", target, "dir", writer)
         tmp = None
         try:

@@ -361,17 +361,21 @@ def read_csv_table(path: Path, problems: list[Problem]) -> CsvTable | None:
     missing, unreadable, empty or not CSV."""
     name = str(path)
     try:
-        st = os.stat(path)
+        # Opened without blocking (a FIFO would wait forever), then the open file is checked.
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):  # a FIFO, a device such as /dev/zero, a directory
+            os.close(fd)
             problems.append(Problem(name, None, None, None, "not a regular file", "file"))
             return None
         if st.st_size > MAX_INPUT_BYTES:
+            os.close(fd)
             problems.append(Problem(name, None, None, None,
                                     f"larger than {MAX_INPUT_BYTES // 2**30} GiB", "file"))  # fmt: skip
             return None
         # A byte that is not UTF-8 spoils its cell (that row is refused, or skipped with
         # --skip-invalid), not the whole file.
-        fh = open(path, newline="", encoding="utf-8-sig", errors="replace")
+        fh = open(fd, newline="", encoding="utf-8-sig", errors="replace")
     except FileNotFoundError:
         problems.append(Problem(name, None, None, None, "file not found", "file"))
         return None

@@ -134,7 +134,7 @@ class GateConfig:
             raise ValueError(
                 f"tau_step {self.tau_step!r} makes more than {MAX_TAU_VALUES} thresholds in "
                 f"[{self.tau_min}, {self.tau_max}]; use a step of at least "
-                f"{(self.tau_max - self.tau_min) / MAX_TAU_VALUES:.2g}"
+                f"{1.05 * (self.tau_max - self.tau_min) / MAX_TAU_VALUES:.2g}"
             )
         if self.varpi <= 0:
             raise ValueError(f"varpi must be > 0, got {self.varpi!r}")
