@@ -498,12 +498,12 @@ def _remove_stale(target: Path, restore: bool) -> None:
                 continue
         elif name.startswith(old_prefix) and _OLD_RANDOM.fullmatch(name[len(old_prefix) :]):
             marker = _marker(entry) if entry.is_dir() else None
-            if not marker:  # only a directory this module set aside has a JSON marker
+            if not restore or not marker:  # only a directory writer's set-aside results
                 continue
-            if restore and not (target.exists() or target.is_symlink()):
+            if not (target.exists() or target.is_symlink()):
                 with contextlib.suppress(OSError):
                     os.rename(entry, target)  # the previous result, back where it was
-                    continue
+                continue  # put back, or left where it is if that failed: never deleted
         else:
             continue
         if entry.is_dir():
