@@ -126,7 +126,7 @@ def test_the_fallback_without_exchange_puts_a_result_back_after_a_kill(tmp_path)
 
 
 def test_the_exchange_is_used_here():
-    assert atomic_mod._RENAMEAT2 is not None  # Linux with glibc >= 2.28
+    assert atomic_mod._renameat2_function() is not None  # Linux with glibc >= 2.28
 
 
 def test_a_directory_of_another_kind_or_with_a_users_file_is_not_replaced(tmp_path, capsys):

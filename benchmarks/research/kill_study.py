@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         states: dict[str, int] = {}
         replaced = 0
         t0 = time.perf_counter()
-        for _ in range(args.kills):
+        for i in range(args.kills):
             before = (out / "run.json").read_text()
             proc = subprocess.Popen(_command(out, args.episodes), stdout=subprocess.DEVNULL,
                                     stderr=subprocess.DEVNULL)  # fmt: skip
@@ -87,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
             state = _state(out)
             states[state] = states.get(state, 0) + 1
             replaced += state == "complete" and (out / "run.json").read_text() != before
+            print(f"kill {i + 1}/{args.kills}: {state}", flush=True)  # minutes in all
         strays_after_kills = sorted(p.name for p in Path(work).iterdir() if p.name != "D")
         subprocess.run(_command(out, 200), check=True, capture_output=True)
         strays = sorted(p.name for p in Path(work).iterdir() if p.name != "D")

@@ -42,6 +42,7 @@ from planner.io import (
     read_document,
     reading_artifact,
     sha256_hex,
+    short_repr,
     verified_files,
     write_manifest,
 )
@@ -81,12 +82,6 @@ _KWARGS = {
             "log_std_init": float},
 }  # fmt: skip
 _BASE_FIELDS = ("net_arch", "activation", "features_extractor", "observation_space", "action_space")
-
-
-def _short(value: Any) -> str:
-    """``repr(value)``, cut to 80 characters for an error message."""
-    text = repr(value)
-    return text if len(text) <= 80 else text[:77] + "..."
 
 
 # --------------------------------------------------------------------------- architecture
@@ -170,7 +165,7 @@ def _checked_architecture(algo: str, arch: Any) -> dict[str, Any]:
     activation = arch["activation"]
     if not isinstance(activation, str) or activation not in _ACTIVATIONS:
         raise ValueError(
-            f"architecture.activation must be one of {_ACTIVATIONS}, got {_short(activation)}"
+            f"architecture.activation must be one of {_ACTIVATIONS}, got {short_repr(activation)}"
         )
     out["activation"] = activation
     features = arch["features_extractor"]
@@ -184,7 +179,7 @@ def _checked_architecture(algo: str, arch: Any) -> dict[str, Any]:
     if not ok:
         raise ValueError(
             f"architecture.features_extractor must be {{class: one of {_EXTRACTORS}}} (with mode, "
-            f"one of {OBSERVATION_MODES}, for ObservationAffine), got {_short(features)}"
+            f"one of {OBSERVATION_MODES}, for ObservationAffine), got {short_repr(features)}"
         )
     out["features_extractor"] = dict(features)
     for key, kind in takes.items():
@@ -192,20 +187,22 @@ def _checked_architecture(algo: str, arch: Any) -> dict[str, Any]:
             continue
         v = arch[key]
         if kind is bool and not isinstance(v, bool):
-            raise ValueError(f"architecture.{key} must be true or false, got {_short(v)}")
+            raise ValueError(f"architecture.{key} must be true or false, got {short_repr(v)}")
         if kind is int and (isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 10):
-            raise ValueError(f"architecture.{key} must be an integer in [1, 10], got {_short(v)}")
+            raise ValueError(
+                f"architecture.{key} must be an integer in [1, 10], got {short_repr(v)}"
+            )
         out[key] = json_number(f"architecture.{key}", v) if kind is float else v
     obs = _checked_box("architecture.observation_space", arch["observation_space"], 3)
     if max(abs(x) for x in obs["low"] + obs["high"]) > MAX_OBSERVATION_BOUND:
         raise ValueError(
             f"architecture.observation_space bounds must be within ±{MAX_OBSERVATION_BOUND:g}, "
-            f"got {_short(obs)}"
+            f"got {short_repr(obs)}"
         )
     out["observation_space"] = obs
     act = _checked_box("architecture.action_space", arch["action_space"], 1)
     if act != {"low": [-1.0], "high": [1.0]}:  # LaneChange-v0's action space
-        raise ValueError(f"architecture.action_space must be [-1, 1], got {_short(act)}")
+        raise ValueError(f"architecture.action_space must be [-1, 1], got {short_repr(act)}")
     out["action_space"] = act
     return out
 
@@ -213,22 +210,22 @@ def _checked_architecture(algo: str, arch: Any) -> dict[str, Any]:
 def _widths(name: str, value: Any) -> list[int]:
     if not isinstance(value, list) or len(value) > MAX_LAYERS:
         raise ValueError(
-            f"{name} must be a list of at most {MAX_LAYERS} widths, got {_short(value)}"
+            f"{name} must be a list of at most {MAX_LAYERS} widths, got {short_repr(value)}"
         )
     for w in value:
         if isinstance(w, bool) or not isinstance(w, int) or not 1 <= w <= MAX_LAYER_WIDTH:
             raise ValueError(
-                f"{name} widths must be integers in [1, {MAX_LAYER_WIDTH}], got {_short(value)}"
+                f"{name} widths must be integers in [1, {MAX_LAYER_WIDTH}], got {short_repr(value)}"
             )
     return list(value)
 
 
 def _checked_box(name: str, box: Any, size: int) -> dict[str, list[float]]:
     if not isinstance(box, dict) or set(box) != {"low", "high"}:
-        raise ValueError(f"{name} must be an object with low and high, got {_short(box)}")
+        raise ValueError(f"{name} must be an object with low and high, got {short_repr(box)}")
     low, high = (json_numbers(f"{name}.{end}", box[end], size) for end in ("low", "high"))
     if not all(a < b for a, b in zip(low, high)):
-        raise ValueError(f"{name} bounds must have low < high, got {_short(box)}")
+        raise ValueError(f"{name} bounds must have low < high, got {short_repr(box)}")
     return {"low": low, "high": high}
 
 
@@ -369,7 +366,7 @@ def _read_checked(p: Path) -> tuple[dict[str, Any], bytes]:
         raise
     with reading_artifact(meta_path):
         if not isinstance(meta.get("metadata"), dict):
-            raise ValueError(f"metadata must be an object, got {_short(meta.get('metadata'))}")
+            raise ValueError(f"metadata must be an object, got {short_repr(meta.get('metadata'))}")
         entry = meta["weights"]
         name = entry["file"]
         if name not in files:
@@ -439,7 +436,7 @@ def load_agent(path: str | os.PathLike[str]) -> Any:
             extra = sorted(set(tensors) - set(expected))
             raise ValueError(
                 f"weights do not fit the architecture (missing {missing[:5]}, unexpected "
-                f"{[_short(k) for k in extra[:5]]})"
+                f"{[short_repr(k) for k in extra[:5]]})"
             )
         for name, want in expected.items():
             got = tensors[name]
@@ -457,7 +454,7 @@ def load_agent(path: str | os.PathLike[str]) -> Any:
                 bad = not np.isfinite(got).all()
             if bad:
                 raise ValueError(
-                    f"weights: tensor {name!r} holds bad values {_short(got.tolist())}"
+                    f"weights: tensor {name!r} holds bad values {short_repr(got.tolist())}"
                 )
         model.policy.load_state_dict({k: th.from_numpy(v.copy()) for k, v in tensors.items()})
         model.policy.set_training_mode(False)

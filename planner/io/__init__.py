@@ -27,6 +27,7 @@ from planner.io.checked import (
     read_listed_file,
     reading_artifact,
     sha256_hex,
+    short_repr,
     verified_files,
     write_manifest,
 )
@@ -54,6 +55,7 @@ __all__ = [
     "read_listed_file",
     "reading_artifact",
     "sha256_hex",
+    "short_repr",
     "verified_files",
     "write_json",
     "write_manifest",

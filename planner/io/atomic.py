@@ -30,9 +30,8 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import ctypes
-import ctypes.util
 import errno
+import functools
 import json
 import os
 import re
@@ -419,25 +418,30 @@ _RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
 _AT_FDCWD = -100
 
 
+@functools.cache
 def _renameat2_function():
+    """libc's ``renameat2``, or None; looked up on first use, not at import (``planner``
+    imports this module on its start-up path), in the symbols the process has loaded, so no
+    ``find_library`` subprocess runs."""
+    import ctypes
+
     try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-        f = libc.renameat2
+        f = ctypes.CDLL(None, use_errno=True).renameat2
     except (OSError, AttributeError):
         return None
     f.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
     return f
 
 
-_RENAMEAT2 = _renameat2_function()
-
-
 def _renameat2(src: Path, dst: Path, flags: int) -> bool:
     """``renameat2(src, dst, flags)``; False where the call or the flag is not supported."""
-    if _RENAMEAT2 is None:
+    f = _renameat2_function()
+    if f is None:
         return False
-    if _RENAMEAT2(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), flags) == 0:
+    if f(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), flags) == 0:
         return True
+    import ctypes
+
     err = ctypes.get_errno()
     if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
         return False

@@ -39,6 +39,7 @@ __all__ = [
     "read_listed_file",
     "reading_artifact",
     "sha256_hex",
+    "short_repr",
     "verified_files",
     "write_manifest",
 ]
@@ -229,7 +230,7 @@ def verified_files(
     return out
 
 
-def _short(value: Any) -> str:
+def short_repr(value: Any) -> str:
     """``repr(value)``, cut to 80 characters for an error message."""
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
@@ -239,14 +240,14 @@ def json_number(name: str, value: Any, *, positive: bool = False) -> float:
     """``value`` from an artifact's JSON as a finite float: a JSON number (not a string or a
     boolean), > 0 when ``positive``; a ``ValueError`` names ``name`` otherwise."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a number, got {_short(value)}")
+        raise ValueError(f"{name} must be a number, got {short_repr(value)}")
     try:
         x = float(value)
     except OverflowError:  # an integer of hundreds of digits
         x = math.inf
     if not math.isfinite(x) or (positive and not x > 0):
         raise ValueError(
-            f"{name} must be a finite number{' > 0' if positive else ''}, got {_short(value)}"
+            f"{name} must be a finite number{' > 0' if positive else ''}, got {short_repr(value)}"
         )
     return x
 
@@ -257,7 +258,7 @@ def json_numbers(
     """A list of :func:`json_number` of length ``size`` (any length if None)."""
     if not isinstance(value, list) or (size is not None and len(value) != size):
         want = f"a list of {size} numbers" if size is not None else "a list of numbers"
-        raise ValueError(f"{name} must be {want}, got {_short(value)}")
+        raise ValueError(f"{name} must be {want}, got {short_repr(value)}")
     return [json_number(f"{name}[{i}]", v, positive=positive) for i, v in enumerate(value)]
 
 
