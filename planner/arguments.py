@@ -40,11 +40,14 @@ def arg(
     metavar: str | tuple[str, ...] | None = None,
     flag: str | None = None,
     required: bool = False,
+    const: Any = None,
 ) -> Any:
     """A dataclass field with what its command-line flag needs (help, choices, metavar, a flag
-    name other than ``--field-name``, and whether the flag must be given)."""
+    name other than ``--field-name``, whether the flag must be given, and ``const``: the value
+    of the flag given without one, for an optional-valued flag such as ``--ray [ADDRESS]``)."""
     meta = {"help": help, "choices": choices, "metavar": metavar, "flag": flag}
     meta["required"] = required
+    meta["const"] = const
     if isinstance(default, (list, dict, set)):
         raise TypeError("use a tuple (immutable) as the default of a sequence field")
     return dataclasses.field(default=default, metadata=meta)
@@ -87,6 +90,9 @@ def add_arguments(parser: argparse.ArgumentParser, cls: type) -> None:
             kw["choices"] = list(meta["choices"])
         if meta.get("metavar") is not None:
             kw["metavar"] = meta["metavar"]
+        if meta.get("const") is not None:  # the flag alone means `const`: --ray, --ray ADDRESS
+            kw["nargs"] = "?"
+            kw["const"] = meta["const"]
         if meta.get("required"):
             kw["required"] = True
         if f.default is not None and "(default" not in text:

@@ -16,7 +16,7 @@ SCRIPTS = sorted(p.stem for p in RESEARCH.glob("*.py"))
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 15
+    assert len(SCRIPTS) == 17
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -180,3 +180,20 @@ def test_kill_study(tmp_path, capsys):
     assert load_script("kill_study").main(argv) == 0
     doc = json.loads(out.read_text())
     assert doc["states"] == {"complete": 2} and doc["stray_entries_after_the_next_run"] == []
+
+
+def test_study_scaling(tmp_path, capsys):
+    out = tmp_path / "s.json"
+    argv = ["--highway-episodes", "4", "--synthetic-episodes", "300", "--json", str(out)]
+    assert load_script("study_scaling").main(argv) == 0
+    r = json.loads(out.read_text())
+    assert all(r["identical"].values()) and set(r["highway"]) >= {"workers_1", "workers_2"}
+    assert r["synthetic"]["peak_rss_mib"] > 0 and r["synthetic"]["csv_bytes"] > 0
+
+
+def test_record_reading_memory(tmp_path, capsys):
+    out = tmp_path / "m.json"
+    argv = ["--rows", "500", "--bad-every", "10", "--json", str(out)]
+    assert load_script("record_reading_memory").main(argv) == 0
+    r = json.loads(out.read_text())
+    assert r["records"] == 450 and r["rejected"] == 50

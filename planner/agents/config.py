@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 from lc_env.constants import DEFAULT_LANE_WIDTH, TRAFFIC_SOURCES
@@ -16,7 +17,7 @@ from lc_env.profiles import PROFILES, profile_limit
 from lc_env.validation import require_choice, require_float, require_int
 from planner.arguments import arg
 
-__all__ = ["ALGORITHMS", "VEC_ENVS", "OBS_NORMS", "DEFAULT_TIMESTEPS", "Args"]
+__all__ = ["ALGORITHMS", "VEC_ENVS", "OBS_NORMS", "DEFAULT_TIMESTEPS", "Args", "SweepArgs"]
 
 ALGORITHMS = ("sac", "td3", "ppo")
 """Algorithms the training command supports (Stable-Baselines3 class names, lower case)."""
@@ -24,6 +25,17 @@ MAX_LAYERS = 16
 """Most hidden layers an agent's network may have (the agent artifact refuses more)."""
 MAX_LAYER_WIDTH = 4096
 """Widest hidden layer an agent's network may have (the agent artifact refuses wider)."""
+
+MAX_TIMESTEPS = 1_000_000_000
+"""Most environment steps (``timesteps``, ``learning_starts``, ``eval_freq``)."""
+MAX_BUFFER_SIZE = 10_000_000
+"""Largest replay buffer: SB3 allocates it whole, about 40 bytes per transition (0.4 GB here)."""
+MAXIMA = MappingProxyType({
+    "timesteps": MAX_TIMESTEPS, "n_envs": 1024, "batch_size": 1_000_000,
+    "buffer_size": MAX_BUFFER_SIZE, "train_freq": 1_000_000, "n_steps": 1_000_000,
+    "n_epochs": 10_000, "eval_freq": MAX_TIMESTEPS, "eval_episodes": 1_000_000, "threads": 256,
+})  # fmt: skip
+"""Largest value of each size option of :class:`Args` (all must be ≥ 1)."""
 
 VEC_ENVS = ("dummy", "subproc", "gym-async", "native")
 """Vectorisation back ends (:func:`planner.agents.envs.make_training_env`)."""
@@ -108,13 +120,13 @@ class Args:
                 f"vec_env='native' runs traffic='synthetic' only, got traffic={self.traffic!r}; "
                 "use dummy, subproc or gym-async"
             )
-        for name in ("timesteps", "n_envs", "batch_size", "buffer_size", "train_freq"):
-            require_int(name, getattr(self, name), minimum=1)
-        for name in ("n_steps", "n_epochs", "eval_freq", "eval_episodes", "threads"):
-            require_int(name, getattr(self, name), minimum=1)
-        for name in ("learning_starts", "seed", "verbose"):
-            require_int(name, getattr(self, name), minimum=0)
-        if require_int("gradient_steps", self.gradient_steps) == 0:
+        for name, most in MAXIMA.items():
+            require_int(name, getattr(self, name), minimum=1, maximum=most)
+        require_int("learning_starts", self.learning_starts, minimum=0, maximum=MAX_TIMESTEPS)
+        # SB3 seeds numpy's legacy generator, which takes seeds below 2**32.
+        require_int("seed", self.seed, minimum=0, maximum=2**32 - 1)
+        require_int("verbose", self.verbose, minimum=0, maximum=2)
+        if require_int("gradient_steps", self.gradient_steps, minimum=-1, maximum=10**6) == 0:
             raise ValueError(
                 "gradient_steps must be a non-zero integer (-1: as many as steps collected), got 0"
             )
@@ -173,3 +185,96 @@ class Args:
 
     def to_dict(self) -> dict[str, Any]:
         return {**dataclasses.asdict(self), "net_arch": list(self.net_arch)}
+
+
+MAX_SWEEP_RUNS = 1_000
+"""Most runs one sweep may have (algorithms × profiles × seeds)."""
+
+
+@dataclass(frozen=True)
+class SweepArgs:
+    """Arguments of ``lc-planner sweep``: one training run per algorithm, profile and seed.
+
+    Attributes:
+        algos: algorithms to train.
+        profiles: driver profiles (each run's reward limit).
+        seeds: seeds; each run's :attr:`Args.seed`.
+        timesteps: environment steps of each run.
+        traffic: scenario source of the training environments.
+        eval_freq: steps between evaluations of each run.
+        eval_episodes: scenarios per evaluation.
+        workers: runs at once in local worker processes (1: one after another in this process).
+        ray: run each run as a Ray task: ``""`` for the cluster in ``RAY_ADDRESS`` or else a new
+            local instance of ``workers`` × ``threads`` CPUs, or a cluster address; None for no
+            Ray.
+        threads: torch threads of each run (and the CPUs its Ray task asks for).
+        out: output directory: ``runs/<algo>-<profile>-seed<seed>/`` (one agent artifact per
+            finished run), ``runs.json`` and ``table.md``.
+        progress: print a line per finished run.
+    """
+
+    algos: tuple[str, ...] = arg(("td3",), "algorithms", choices=ALGORITHMS)
+    profiles: tuple[str, ...] = arg(PROFILES, "driver profiles", choices=PROFILES)
+    seeds: tuple[int, ...] = arg((0,), "seeds")
+    timesteps: int = arg(DEFAULT_TIMESTEPS, "environment steps per run")
+    traffic: str = arg("synthetic", "scenario source", choices=TRAFFIC_SOURCES)
+    eval_freq: int = arg(2_500, "steps between evaluations")
+    eval_episodes: int = arg(500, "scenarios per evaluation")
+    workers: int = arg(1, "runs at once in local worker processes (1: this process)")
+    ray: str | None = arg(
+        None,
+        "run each run as a Ray task on the cluster at ADDRESS; without ADDRESS, on "
+        "RAY_ADDRESS's cluster or a new local instance",
+        metavar="ADDRESS",
+        const="",
+    )
+    threads: int = arg(1, "torch threads per run")
+    out: str = arg("results/sweep", "output directory")
+    progress: bool = arg(True, "no line per finished run")
+
+    def __post_init__(self) -> None:
+        for name in ("algos", "profiles", "seeds"):
+            values = tuple(getattr(self, name))
+            if not values:
+                raise ValueError(f"{name} must name at least one value")
+            if len(set(values)) != len(values):
+                raise ValueError(f"{name} must not repeat, got {list(values)}")
+            object.__setattr__(self, name, values)
+        for a in self.algos:
+            require_choice("algos", a, ALGORITHMS)
+        for p in self.profiles:
+            require_choice("profiles", p, PROFILES)
+        for s in self.seeds:
+            require_int("seeds", s, minimum=0, maximum=2**32 - 1)
+        n = len(self.algos) * len(self.profiles) * len(self.seeds)
+        if n > MAX_SWEEP_RUNS:
+            raise ValueError(f"a sweep may have at most {MAX_SWEEP_RUNS} runs, got {n}")
+        require_int("workers", self.workers, minimum=1, maximum=256)
+        require_int("threads", self.threads, minimum=1, maximum=256)
+        if self.ray is not None and not isinstance(self.ray, str):
+            raise ValueError(f"ray must be a cluster address (str) or None, got {self.ray!r}")
+        self.runs()  # every run's Args is valid before any starts
+
+    def runs(self) -> list[tuple[str, Args]]:
+        """``(name, Args)`` of every run, in table order (algorithm, profile, seed)."""
+        return [
+            (
+                f"{algo}-{profile}-seed{seed}",
+                Args(
+                    profile=profile,
+                    traffic=self.traffic,
+                    algo=algo,
+                    timesteps=self.timesteps,
+                    seed=seed,
+                    eval_freq=self.eval_freq,
+                    eval_episodes=self.eval_episodes,
+                    threads=self.threads,
+                    progress=False,
+                    out=None,
+                    learning_starts=min(1_000, self.timesteps - 1),
+                ),
+            )  # fmt: skip
+            for algo in self.algos
+            for profile in self.profiles
+            for seed in self.seeds
+        ]

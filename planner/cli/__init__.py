@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "planner.cli.plan",
     "planner.cli.train",
     "planner.cli.train_agent",
+    "planner.cli.sweep",
     "planner.cli.datasets",
     "planner.cli.scenarios",
     "planner.cli.personalize",

@@ -6,6 +6,7 @@ The flags are generated from :class:`~planner.evaluation.config.StudyArgs`.
 from __future__ import annotations
 
 import argparse
+import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,12 +31,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from planner.arguments import from_namespace
     from planner.evaluation.config import StudyArgs
+    from planner.evaluation.executors import ShardError
     from planner.evaluation.study import paper_comparison_markdown, run_study, summary_markdown
     from planner.io import claim_output
 
     claim_output("--out", args.out, "dir", "benchmark")  # held until the command ends
     study = from_namespace(StudyArgs, args)
-    result = run_study(study)
+    try:
+        result = run_study(study)
+    except ShardError as exc:  # not the user's input: a worker died or a shard raised
+        print(f"lc-planner benchmark: failed: {exc}; {args.out} is unchanged", file=sys.stderr)
+        return 1
     print(summary_markdown(result.summary))
     print("Paper (§IV.D.3) side by side:\n")
     print(paper_comparison_markdown(result.summary))

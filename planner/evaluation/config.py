@@ -47,8 +47,20 @@ def own_profile(name: str) -> str | None:
 
 
 MAX_EPISODES = 100_000_000
-"""Most episodes a study may have; the memory it needs is also checked before it runs
+"""Most episodes a study may have; the memory and disk it needs are also checked before it runs
 (:func:`planner.evaluation.study.run_study`)."""
+
+MAX_WORKERS = 256
+"""Most local worker processes (``workers``)."""
+
+MAX_SHARD_EPISODES = 1_000_000
+"""Most episodes in one shard (memory per shard grows with it: about 2 kB per episode and
+policy while a shard runs)."""
+
+SHARD_EPISODES = MappingProxyType({"synthetic": 20_000, "highway": 100})
+"""Default episodes per shard for each traffic source: synthetic shards are batched numpy work
+(20,000 episodes take well under a second), highway shards one environment reset and one
+evaluation per episode and policy (100 take about a second)."""
 
 
 @dataclass(frozen=True)
@@ -66,6 +78,17 @@ class StudyArgs:
         figures: write the Fig. 4 and Fig. 5 analogues.
         paper_figures: also regenerate the dataset (Fig. 2) and gate (Fig. 3) figures.
         progress: show progress bars.
+        workers: local worker processes that run the shards (1: this process).
+        ray: run the shards as Ray tasks: ``""`` for the cluster in ``RAY_ADDRESS`` or else a
+            new local instance of ``workers`` CPUs, or a cluster address (``"auto"``,
+            ``"ray://host:10001"``); None (default) for no Ray.
+        worker_threads: BLAS/torch threads of each worker process or Ray task.
+        shard_episodes: episodes per shard; None for the traffic source's default
+            (:data:`SHARD_EPISODES`). Outputs depend on it only through batching of float32
+            network inference, and never on ``workers`` or ``ray``.
+
+    Outputs are identical (``summary.json`` byte for byte, ``episodes.csv`` row for row) for the
+    same arguments whatever ``workers`` and ``ray`` are.
     """
 
     episodes: int = arg(10_000, "scenarios")
@@ -86,6 +109,18 @@ class StudyArgs:
         False, "also regenerate the dataset (Fig. 2) and gate (Fig. 3) figures"
     )
     progress: bool = arg(True, "hide progress bars")
+    workers: int = arg(1, "local worker processes running the shards (1: this process)")
+    ray: str | None = arg(
+        None,
+        "run the shards as Ray tasks on the cluster at ADDRESS (auto, ray://host:10001); "
+        "without ADDRESS, on RAY_ADDRESS's cluster or a new local instance of --workers CPUs",
+        metavar="ADDRESS",
+        const="",
+    )
+    worker_threads: int = arg(1, "BLAS/torch threads per worker process or Ray task")
+    shard_episodes: int | None = arg(
+        None, "episodes per shard (default: 20000 synthetic, 100 highway)", metavar="N"
+    )
 
     def __post_init__(self) -> None:
         require_int("episodes", self.episodes, minimum=1, maximum=MAX_EPISODES)
@@ -99,3 +134,15 @@ class StudyArgs:
             raise ValueError(f"policies must not repeat, got {list(policies)}")
         object.__setattr__(self, "policies", policies)
         require_float("lane_width", self.lane_width, 0.0, strict=True)
+        require_int("workers", self.workers, minimum=1, maximum=MAX_WORKERS)
+        require_int("worker_threads", self.worker_threads, minimum=1, maximum=MAX_WORKERS)
+        if self.ray is not None and not isinstance(self.ray, str):
+            raise ValueError(f"ray must be a cluster address (str) or None, got {self.ray!r}")
+        if self.shard_episodes is not None:
+            require_int("shard_episodes", self.shard_episodes, minimum=1,
+                        maximum=MAX_SHARD_EPISODES)  # fmt: skip
+
+    @property
+    def shard_size(self) -> int:
+        """Episodes per shard: ``shard_episodes``, or the traffic source's default."""
+        return self.shard_episodes or SHARD_EPISODES[self.traffic]

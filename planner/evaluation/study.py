@@ -28,11 +28,13 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import io
+import importlib.util
 import json
 import os
+import shutil
 import time
 from dataclasses import asdict, dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -42,21 +44,35 @@ from tqdm.auto import tqdm
 import lc_env
 import planner
 from lc_env.constants import mps_to_kmh
-from lc_env.env import LaneChangeEnv
 from lc_env.optimum import within_limit
-from lc_env.profiles import PROFILE_LIMITS, PROFILES, profile_limit
-from lc_env.scenarios.synthetic import sample_synthetic
-from lc_env.scoring import score
+from lc_env.profiles import PROFILE_LIMITS, PROFILES
 from planner.evaluation.config import StudyArgs
+from planner.evaluation.executors import RAY_INSTALL_HINT, processes, ray_tasks, serial
 from planner.evaluation.figures import (
     plot_monte_carlo,
     plot_paper_figures,
     plot_representative_case,
 )
-from planner.evaluation.policies import Choice, Policy, make_policy
+from planner.evaluation.policies import Policy, make_policy
+from planner.evaluation.shards import (
+    CSV_COLUMNS,
+    SUMMARY_COLUMNS,
+    ShardJob,
+    ShardOutput,
+    plan_shards,
+    remember_policies,
+)
 from planner.io import atomic_directory, claimed_output
 
-__all__ = ["StudyArgs", "StudyResult", "episode_seeds", "run_study", "PAPER_MEANS"]
+__all__ = [
+    "StudyArgs",
+    "StudyResult",
+    "episode_seeds",
+    "run_study",
+    "read_episodes",
+    "CSV_COLUMNS",
+    "PAPER_MEANS",
+]
 
 PAPER_MEANS = {
     # policy: (mean peak lateral acceleration m/s², mean duration s) from paper §IV.D.3 / Fig. 5
@@ -67,33 +83,35 @@ PAPER_MEANS = {
     "planner-pmobi": (1.33, None),
 }
 
-CSV_COLUMNS = (
-    "episode", "seed", "speed", "sx_min", "sx_max", "policy", "profile", "sx", "duration",
-    "peak_lateral_accel", "meets_limit", "reward", "collision", "min_gap", "head", "clamped",
-    "sx_star", "abs_sx_error",
-)  # fmt: skip
-
 
 @dataclass
 class StudyResult:
-    """What :func:`run_study` returns (and writes)."""
+    """What :func:`run_study` returns (and writes).
+
+    Attributes:
+        summary: the contents of ``summary.json``.
+        skipped: optional policies left out, with the reason.
+        wall_time: seconds the study took.
+        out: the output directory.
+    """
 
     summary: dict[str, Any]
-    records: dict[str, np.ndarray]
     skipped: dict[str, str] = field(default_factory=dict)
     wall_time: float = 0.0
     out: Path | None = None
+
+    @cached_property
+    def records(self) -> dict[str, dict[str, np.ndarray]]:
+        """Per-policy episode records, read from ``out/episodes.csv`` on first use
+        (:func:`read_episodes`); a large study's rows are never all in memory before that."""
+        if self.out is None:
+            raise ValueError("records: this result has no output directory")
+        return read_episodes(self.out / "episodes.csv")
 
 
 def episode_seeds(seed: int, n: int) -> np.ndarray:
     """Distinct per-episode seeds (uint32) derived from ``seed`` by numpy's SeedSequence."""
     return np.random.SeedSequence(int(seed)).generate_state(int(n), dtype=np.uint32)
-
-
-def _progress(iterable, args: StudyArgs, **kw):
-    if not args.progress:
-        return iterable
-    return tqdm(iterable, **kw)
 
 
 def _resolve_policies(args: StudyArgs) -> tuple[list[Policy], dict[str, str]]:
@@ -112,45 +130,6 @@ def _resolve_policies(args: StudyArgs) -> tuple[list[Policy], dict[str, str]]:
     return policies, skipped
 
 
-def _synthetic_episodes(args: StudyArgs, seeds: np.ndarray, policies: list[Policy]):
-    X = np.empty((len(seeds), 3))
-    for i, s in enumerate(_progress(seeds, args, desc="scenarios", unit="ep", leave=False)):
-        sc = sample_synthetic(np.random.default_rng(int(s)), args.lane_width)
-        X[i] = (sc.speed, sc.sx_min, sc.sx_max)
-    choices = {p.name: p.choose(X) for p in _progress(policies, args, desc="policies", leave=False)}
-    collisions = {p.name: np.zeros(len(X), dtype=bool) for p in policies}
-    gaps = {p.name: np.full(len(X), np.inf) for p in policies}
-    return X, choices, collisions, gaps
-
-
-def _highway_episodes(args: StudyArgs, seeds: np.ndarray, policies: list[Policy]):
-    env = LaneChangeEnv(
-        traffic="highway", lane_width=args.lane_width, safety_check=args.safety_check
-    )
-    n = len(seeds)
-    X = np.empty((n, 3))
-    parts = {p.name: ([], [], []) for p in policies}
-    collisions = {p.name: np.zeros(n, dtype=bool) for p in policies}
-    gaps = {p.name: np.empty(n) for p in policies}
-    for i, s in enumerate(_progress(seeds, args, desc="episodes", unit="ep")):
-        env.reset(seed=int(s))
-        sc = env.scenario
-        X[i] = (sc.speed, sc.sx_min, sc.sx_max)
-        for p in policies:
-            c = p.choose(X[i : i + 1])
-            _, info = env.evaluate(float(c.sx[0]))
-            for store, value in zip(parts[p.name], (c.sx, c.head, c.clamped)):
-                store.append(value[0])
-            collisions[p.name][i] = info["collision"]
-            gaps[p.name][i] = info["min_gap"]
-    env.close()
-    choices = {
-        name: Choice(np.array(sx, dtype=np.float64), np.array(head), np.array(cl, dtype=bool))
-        for name, (sx, head, cl) in parts.items()
-    }
-    return X, choices, collisions, gaps
-
-
 def _stats(x: np.ndarray) -> dict[str, float]:
     p5, p50, p95 = np.percentile(x, [5, 50, 95])
     return {
@@ -162,9 +141,8 @@ def _stats(x: np.ndarray) -> dict[str, float]:
     }
 
 
-def _policy_summary(p: Policy, rec: dict[str, np.ndarray], oracle_reward: np.ndarray) -> dict:
+def _policy_summary(p: Policy, rec: dict[str, np.ndarray]) -> dict:
     peak = rec["peak_lateral_accel"]
-    heads = rec["head"]
     out = {
         "profile": p.profile,
         "episodes": int(len(peak)),
@@ -181,55 +159,13 @@ def _policy_summary(p: Policy, rec: dict[str, np.ndarray], oracle_reward: np.nda
         ),
         "collision_rate": float(np.mean(rec["collision"])),
         "mean_reward": float(rec["reward"].mean()),
-        "mean_oracle_reward": float(oracle_reward.mean()),
+        "mean_oracle_reward": float(rec["oracle_reward"].mean()),
         "mean_abs_sx_error": float(rec["abs_sx_error"].mean()),
         "clamped_rate": float(np.mean(rec["clamped"])),
     }
-    if np.isin(heads, ["B", "P"]).any():
-        out["p_head_rate"] = float(np.mean(heads == "P"))
+    if rec["head_bp"].any():
+        out["p_head_rate"] = float(np.mean(rec["head_p"]))
     return out
-
-
-def _score_policy(p, X, choice, collision, gap, lane_width):
-    speed, lo, hi = X[:, 0], X[:, 1], X[:, 2]
-    sx = np.clip(choice.sx, lo, hi)  # float32 observations can put a clamp a rounding outside
-    a_lim = profile_limit(p.profile)
-    s = score(sx, speed, lo, hi, a_lim, lane_width, collision)
-    return {
-        "sx": sx,
-        "duration": s.duration,
-        "peak_lateral_accel": s.peak_lateral_accel,
-        "meets_limit": s.meets_limit,
-        "reward": s.reward,
-        "collision": s.collision,
-        "min_gap": gap,
-        "head": choice.head,
-        "clamped": choice.clamped,
-        "sx_star": s.sx_star,
-        "abs_sx_error": np.abs(sx - s.sx_star),
-    }, s.reward + s.regret
-
-
-def _episodes_csv(seeds, X, policies, per_policy) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_COLUMNS)
-    for p in policies:
-        r = per_policy[p.name]
-        cols = zip(
-            range(len(X)), seeds.tolist(), X[:, 0].tolist(), X[:, 1].tolist(), X[:, 2].tolist(),
-            r["sx"].tolist(), r["duration"].tolist(), r["peak_lateral_accel"].tolist(),
-            r["meets_limit"].tolist(), r["reward"].tolist(), r["collision"].tolist(),
-            r["min_gap"].tolist(), r["head"].tolist(), r["clamped"].tolist(),
-            r["sx_star"].tolist(), r["abs_sx_error"].tolist(),
-        )  # fmt: skip
-        for i, s, v, lo, hi, sx, T, pk, ok, rew, col, gap, head, cl, star, err in cols:
-            w.writerow(
-                (i, s, repr(v), repr(lo), repr(hi), p.name, p.profile, repr(sx), repr(T),
-                 repr(pk), int(ok), repr(rew), int(col), repr(gap), head, int(cl), repr(star),
-                 repr(err))
-            )  # fmt: skip
-    return buf.getvalue()
 
 
 def summary_markdown(summary: dict[str, Any]) -> str:
@@ -279,7 +215,7 @@ def paper_comparison_markdown(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _summary(args: StudyArgs, X: np.ndarray, policies: dict[str, Any]) -> dict[str, Any]:
+def _summary(args: StudyArgs, scenario: dict[str, np.ndarray], policies: dict[str, Any]) -> dict:
     return {
         "policies": policies,
         "meta": {
@@ -289,19 +225,89 @@ def _summary(args: StudyArgs, X: np.ndarray, policies: dict[str, Any]) -> dict[s
             "lane_width": args.lane_width,
             "safety_check": args.safety_check,
             "scenarios": {
-                "speed_kmh": _stats(mps_to_kmh(X[:, 0])),
-                "sx_min": _stats(X[:, 1]),
-                "sx_max": _stats(X[:, 2]),
-                "width": _stats(X[:, 2] - X[:, 1]),
+                "speed_kmh": _stats(mps_to_kmh(scenario["speed"])),
+                "sx_min": _stats(scenario["sx_min"]),
+                "sx_max": _stats(scenario["sx_max"]),
+                "width": _stats(scenario["sx_max"] - scenario["sx_min"]),
             },
         },
     }
 
 
-def _write_outputs(
-    tmp: Path, args: StudyArgs, summary: dict[str, Any], csv_text: str, policies: list[Policy]
-) -> None:
-    (tmp / "episodes.csv").write_text(csv_text)
+class _Spool:
+    """The shards' outputs on disk, inside the result's temporary directory, until merged.
+
+    Shards arrive in any order; each is written under its own number and read back in shard
+    order, so the merge is the same whichever executor ran them. One column of one policy is
+    in memory at a time (8 bytes per episode).
+    """
+
+    def __init__(self, directory: Path, n_shards: int, n_policies: int) -> None:
+        self.dir = directory
+        self.dir.mkdir()
+        self.n_shards, self.n_policies = n_shards, n_policies
+        self.seconds: dict[int, float] = {}
+
+    def _name(self, k: int, suffix: str) -> Path:
+        return self.dir / f"{k:06d}.{suffix}"
+
+    def add(self, out: ShardOutput) -> None:
+        self._name(out.index, "X.npy").write_bytes(out.scenarios)
+        self._name(out.index, "npz").write_bytes(out.columns)
+        for j, rows in enumerate(out.rows):
+            self._name(out.index, f"p{j:03d}.csv").write_bytes(rows)
+        self.seconds[out.index] = out.seconds
+
+    def column(self, j: int, name: str) -> np.ndarray:
+        parts = []
+        for k in range(self.n_shards):
+            with np.load(self._name(k, "npz"), allow_pickle=False) as z:
+                parts.append(z[f"{j}/{name}"])
+        return np.concatenate(parts)
+
+    def scenario(self, c: int) -> np.ndarray:
+        return np.concatenate(
+            [
+                np.load(self._name(k, "X.npy"), mmap_mode="r", allow_pickle=False)[:, c]
+                for k in range(self.n_shards)
+            ]
+        )
+
+    def write_csv(self, path: Path) -> None:
+        with open(path, "wb") as dst:
+            dst.write((",".join(CSV_COLUMNS) + "\n").encode())
+            for j in range(self.n_policies):
+                for k in range(self.n_shards):
+                    with open(self._name(k, f"p{j:03d}.csv"), "rb") as src:
+                        shutil.copyfileobj(src, dst, 1 << 20)
+
+
+def _policy_summaries(spool: _Spool, policies: list[Policy]) -> dict[str, dict]:
+    out = {}
+    for j, p in enumerate(policies):
+        rec = {name: spool.column(j, name) for name in SUMMARY_COLUMNS}
+        out[p.name] = _policy_summary(p, rec)
+    return out
+
+
+def _jobs(args: StudyArgs, policies: list[Policy]) -> list[ShardJob]:
+    seeds = episode_seeds(args.seed, args.episodes)
+    specs = tuple(p.name for p in policies)
+    return [
+        ShardJob(k, a, seeds[a:b], specs, args.traffic, args.lane_width, args.safety_check)
+        for k, (a, b) in enumerate(plan_shards(args.episodes, args.shard_size))
+    ]
+
+
+def _executor(args: StudyArgs, jobs: list[ShardJob]):
+    if args.ray is not None:
+        return ray_tasks(jobs, args.ray, args.workers, args.worker_threads)
+    if args.workers > 1:
+        return processes(jobs, args.workers, args.worker_threads)
+    return serial(jobs)
+
+
+def _write_outputs(tmp: Path, args: StudyArgs, summary: dict[str, Any], policies: list) -> None:
     (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     (tmp / "summary.md").write_text(
         summary_markdown(summary)
@@ -319,30 +325,37 @@ def run_study(args: StudyArgs) -> StudyResult:
     """Run the study described by ``args`` and write its outputs (see the module notes)."""
     t0 = time.perf_counter()
     # Held from here: a second run into args.out fails at once, not after the episodes.
+    if args.ray is not None and importlib.util.find_spec("ray") is None:
+        raise ValueError(RAY_INSTALL_HINT)
     with claimed_output("out", args.out, "dir", "benchmark"):
         policies, skipped = _resolve_policies(args)
-        _check_memory(args.episodes, len(policies))
+        _check_resources(args, len(policies))
         for name, why in skipped.items():
             print(f"skipping {name}: {why}")
-        seeds = episode_seeds(args.seed, args.episodes)
-        runner = _synthetic_episodes if args.traffic == "synthetic" else _highway_episodes
-        X, choices, collisions, gaps = runner(args, seeds, policies)
-        per_policy, summary_policies = {}, {}
-        for p in policies:
-            rec, oracle_reward = _score_policy(
-                p, X, choices[p.name], collisions[p.name], gaps[p.name], args.lane_width
-            )
-            per_policy[p.name] = rec
-            summary_policies[p.name] = _policy_summary(p, rec, oracle_reward)
-        summary = _summary(args, X, summary_policies)
-        compute_time = time.perf_counter() - t0
+        jobs = _jobs(args, policies)
+        remember_policies(jobs[0].policies, args.lane_width, policies)
         out = Path(args.out)
         with atomic_directory(out, "benchmark") as tmp:
-            _write_outputs(
-                tmp, args, summary, _episodes_csv(seeds, X, policies, per_policy), policies
-            )
+            spool = _Spool(tmp / ".shards", len(jobs), len(policies))
+            bar = tqdm(total=args.episodes, unit="ep", desc="episodes", disable=not args.progress)
+            with bar:
+                for shard in _executor(args, jobs):
+                    spool.add(shard)
+                    bar.update(shard.episodes)
+            scenario = {
+                name: spool.scenario(c) for c, name in enumerate(("speed", "sx_min", "sx_max"))
+            }
+            summary = _summary(args, scenario, _policy_summaries(spool, policies))
+            del scenario
+            compute_time = time.perf_counter() - t0
+            spool.write_csv(tmp / "episodes.csv")
+            shard_seconds = sum(spool.seconds.values())
+            shutil.rmtree(spool.dir)
+            _write_outputs(tmp, args, summary, policies)
             run = {
                 "args": _args_dict(args),
+                "shards": len(jobs),
+                "shard_seconds": shard_seconds,
                 "compute_seconds": compute_time,
                 "wall_seconds": time.perf_counter() - t0,
                 "skipped_policies": skipped,
@@ -350,12 +363,52 @@ def run_study(args: StudyArgs) -> StudyResult:
             }
             (tmp / "run.json").write_text(json.dumps(run, indent=2) + "\n")
         wall = time.perf_counter() - t0
-        return StudyResult(summary, per_policy, skipped, wall, out)
+        return StudyResult(summary, skipped, wall, out)
 
 
-BYTES_PER_EPISODE_AND_POLICY = 600
-"""Memory a study holds per episode and policy until it writes (measured: 8.2 kB per episode
-with the 15 default policies, from peak RSS at 20,000 and 100,000 episodes)."""
+def read_episodes(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarray]]:
+    """A study's ``episodes.csv`` as ``{policy: {column: array (episodes,)}}``.
+
+    Floats come back exactly (the CSV holds their ``repr``); ``meets_limit``, ``collision`` and
+    ``clamped`` are bool, ``episode`` and ``seed`` int64, ``head``, ``policy`` and ``profile``
+    str. Reads the whole file: for large studies, read it in chunks with a CSV library instead.
+    """
+    ints, bools, strs = {"episode", "seed"}, {"meets_limit", "collision", "clamped"}, {
+        "policy", "profile", "head"}  # fmt: skip
+    lists: dict[str, dict[str, list]] = {}
+    with open(path, newline="", encoding="utf-8") as fh:
+        reader = csv.reader(fh)
+        header = next(reader)
+        if tuple(header) != CSV_COLUMNS:
+            raise ValueError(f"{path}: not a study's episodes.csv (header {header[:4]} …)")
+        at = header.index("policy")
+        for row in reader:
+            cols = lists.setdefault(row[at], {c: [] for c in header})
+            for c, v in zip(header, row):
+                cols[c].append(v)
+    out = {}
+    for policy, cols in lists.items():
+        out[policy] = {
+            c: np.array(v, dtype=str)
+            if c in strs
+            else np.array(v, dtype=np.int64)
+            if c in ints
+            else np.array(v, dtype=np.int64).astype(bool)
+            if c in bools
+            else np.array(v, dtype=np.float64)
+            for c, v in cols.items()
+        }
+    return out
+
+
+BYTES_PER_EPISODE = 48
+"""Memory the driving process holds per episode, whatever the number of policies: the seeds
+(4 bytes) and, while summarising, one column of one policy with numpy's temporary copies for the
+percentiles. Shards are bounded on their own (``shard_size`` episodes each)."""
+
+DISK_BYTES_PER_EPISODE_AND_POLICY = 2 * 320
+"""Disk a study needs per episode and policy while it writes: about 230 bytes of CSV and 90 of
+summary columns, held twice while the shards are joined into ``episodes.csv``."""
 
 
 def _available_memory() -> int | None:
@@ -372,16 +425,33 @@ def _available_memory() -> int | None:
         return None
 
 
-def _check_memory(episodes: int, n_policies: int) -> None:
-    """Refuse, before any episode runs, a study that would not fit in the memory available."""
-    need = episodes * max(1, n_policies) * BYTES_PER_EPISODE_AND_POLICY
+def _free_disk(path: Path) -> int | None:
+    """Free bytes on the file system that will hold ``path`` (its nearest existing parent)."""
+    p = path.absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    try:
+        return shutil.disk_usage(p).free
+    except OSError:
+        return None
+
+
+def _check_resources(args: StudyArgs, n_policies: int) -> None:
+    """Refuse, before any episode runs, a study that would not fit in memory or on disk."""
+    need = args.episodes * BYTES_PER_EPISODE
     free = _available_memory()
-    if free is None:  # not known here: no check
-        return
-    if need > 0.8 * free:
+    if free is not None and need > 0.8 * free:
         raise ValueError(
-            f"episodes: {episodes} episodes of {n_policies} policies need about "
-            f"{need / 2**30:.1f} GiB, and {free / 2**30:.1f} GiB are free; run fewer episodes"
+            f"episodes: {args.episodes} episodes need about {need / 2**30:.1f} GiB of memory, "
+            f"and {free / 2**30:.1f} GiB are free; run fewer episodes"
+        )
+    disk = args.episodes * max(1, n_policies) * DISK_BYTES_PER_EPISODE_AND_POLICY
+    free = _free_disk(Path(args.out))
+    if free is not None and disk > free:
+        raise ValueError(
+            f"episodes: {args.episodes} episodes of {n_policies} policies need about "
+            f"{disk / 2**30:.1f} GiB of disk beside {args.out}, and {free / 2**30:.1f} GiB are "
+            "free; run fewer episodes or policies"
         )
 
 

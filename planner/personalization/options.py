@@ -21,7 +21,7 @@ from planner.catalog import resolve_planner
 from planner.inference import GatedPlanner, SingleHeadPlanner
 from planner.personalization.highd import ExtractionConfig, read_highd
 from planner.personalization.recordings import RecordSet, read_records
-from planner.training.config import TrainConfig
+from planner.training.config import MAX_LAYER_WIDTH, MAX_PHYSICS_DEGREE, TrainConfig
 from planner.training.limits import MIN_GATE_RECORDS, MIN_TRAIN_RECORDS
 
 __all__ = [
@@ -82,8 +82,8 @@ class PersonalizeConfig:
 
     def __post_init__(self) -> None:
         require_choice("p_head", self.p_head, P_HEADS)
-        require_int("p_hidden", self.p_hidden, minimum=1)
-        require_int("physics_degree", self.physics_degree, minimum=0)
+        require_int("p_hidden", self.p_hidden, minimum=1, maximum=MAX_LAYER_WIDTH)
+        require_int("physics_degree", self.physics_degree, minimum=0, maximum=MAX_PHYSICS_DEGREE)
         require_choice("gate", self.gate, GATES)
         object.__setattr__(self, "split", _checked_split(self.split))
         baseline_row_count(self.baseline_rows, 10, 10)  # validates

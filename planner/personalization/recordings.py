@@ -34,7 +34,8 @@ import io
 import math
 import os
 import stat
-from collections.abc import Callable, Iterable, Sequence
+from array import array
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -53,7 +54,10 @@ __all__ = [
     "read_records",
     "parse_timestamp",
     "parse_time_window",
+    "CsvStream",
     "CsvTable",
+    "MAX_KEPT_PROBLEMS",
+    "open_csv_table",
     "read_csv_table",
     "RECORD_COLUMNS",
 ]
@@ -96,15 +100,22 @@ MAX_INPUT_BYTES = 2 * 2**30
 """Largest record file read (2 GiB), checked before it is opened."""
 MAX_LISTED_PROBLEMS = 50
 """Problems a :class:`RecordsError` message lists one per line; the rest are counted."""
+MAX_KEPT_PROBLEMS = 1_000
+"""Row problems kept as :class:`Problem` objects per read (in ``RecordsError.problems`` and
+``RecordSet.rejected``); all of them are counted by kind. A file of a million bad rows would
+otherwise hold a million objects."""
 
 
 class RecordsError(ValueError):
-    """Input refused; :attr:`problems` holds every problem, the message lists the first
-    :data:`MAX_LISTED_PROBLEMS`, one per line, and counts the rest."""
+    """Input refused; :attr:`problems` holds the problems (the first :data:`MAX_KEPT_PROBLEMS`
+    row problems, after every file problem), :attr:`total` counts all of them, and the message
+    lists the first :data:`MAX_LISTED_PROBLEMS`, one per line, and counts the rest."""
 
-    def __init__(self, problems: Sequence[Problem], hint: str = "") -> None:
+    def __init__(
+        self, problems: Sequence[Problem], hint: str = "", total: int | None = None
+    ) -> None:
         self.problems = tuple(problems)
-        n = len(self.problems)
+        self.total = n = len(self.problems) if total is None else max(int(total), len(problems))
         head = f"{n} problem{'s' if n != 1 else ''} in the input{hint}:"
         lines = [head, *(str(p) for p in self.problems[:MAX_LISTED_PROBLEMS])]
         if n > MAX_LISTED_PROBLEMS:
@@ -166,9 +177,12 @@ class RecordSet(ScenarioColumns):
             one holding the observed S_x) or ``"widened"`` (see :mod:`planner.personalization.highd`).
         n_read: rows (CSV) or laneId switches (highD) read.
         n_unselected: of those, how many belonged to other drivers or lay outside the time window.
-        rejected: one :class:`Problem` per problem of each dropped row / lane change.
+        rejected: one :class:`Problem` per problem of each dropped row / lane change (for CSV
+            input, the first :data:`MAX_KEPT_PROBLEMS`).
         n_rejected: dropped rows / lane changes (a row may carry several problems).
         duration: (N,) observed duration, s (NaN when unknown).
+        rejection_counts: problems by kind among all dropped rows, when ``rejected`` holds
+            only the first of them (None: count ``rejected``).
     """
 
     X: np.ndarray
@@ -183,6 +197,7 @@ class RecordSet(ScenarioColumns):
     rejected: tuple[Problem, ...] = ()
     n_rejected: int = 0
     duration: np.ndarray | None = field(default=None)
+    rejection_counts: Mapping[str, int] | None = field(default=None)
 
     def __post_init__(self) -> None:
         X = np.asarray(self.X, dtype=np.float64).reshape(-1, 3)
@@ -208,7 +223,10 @@ class RecordSet(ScenarioColumns):
 
     def rejection_reasons(self) -> dict[str, int]:
         """Count of problems by kind among the rejected rows / lane changes."""
-        return dict(collections.Counter(p.kind for p in self.rejected).most_common())
+        counts = self.rejection_counts
+        if counts is None:
+            counts = collections.Counter(p.kind for p in self.rejected)
+        return dict(collections.Counter(counts).most_common())
 
     def summary(self) -> dict:
         """Counts for a report: read, unselected, used, rejected (with reasons), range sources."""
@@ -256,6 +274,9 @@ class RecordSet(ScenarioColumns):
             rejected=sum((p.rejected for p in parts), ()),
             n_rejected=sum(p.n_rejected for p in parts),
             duration=np.concatenate([p.duration for p in parts]),
+            rejection_counts=sum(
+                (collections.Counter(p.rejection_reasons()) for p in parts), collections.Counter()
+            ),
         )
 
     CSV_COLUMNS = (
@@ -329,6 +350,55 @@ class CsvTable:
     rows: list[tuple[int, list[str]]]
 
 
+class CsvStream:
+    """The header (stripped) of one open CSV file and, when iterated, its non-blank rows as
+    ``(line, fields)`` (the header is line 1), read one at a time so memory does not grow with
+    the file. A file that turns out not to be CSV part-way appends a problem to ``problems``,
+    ends the iteration and sets :attr:`failed`. Use as a context manager (closes the file)."""
+
+    def __init__(self, name: str, fh: io.TextIOBase, problems: list[Problem]) -> None:
+        self.name, self._fh, self._problems = name, fh, problems
+        self._reader = csv.reader(fh)
+        self.failed = False
+        self.header: list[str] | None = None
+        try:
+            header = next(self._reader, None)
+        except (csv.Error, UnicodeDecodeError) as exc:
+            self._fail(exc)
+            return
+        if header is None:
+            problems.append(Problem(name, None, None, None, "empty file (no header)", "file"))
+            self.failed = True
+        else:
+            self.header = [h.strip() for h in header]
+
+    def _fail(self, exc: Exception) -> None:
+        self._problems.append(
+            Problem(self.name, None, None, None, f"not a readable CSV file ({exc})", "file")
+        )
+        self.failed = True
+
+    def __iter__(self) -> Iterator[tuple[int, list[str]]]:
+        if self.failed:
+            return
+        reader = self._reader
+        prev_line = reader.line_num
+        try:
+            for fields in reader:
+                line = prev_line + 1
+                prev_line = reader.line_num
+                if fields and any(f.strip() for f in fields):  # blank lines are skipped
+                    yield line, fields
+        except (csv.Error, UnicodeDecodeError) as exc:
+            self._fail(exc)
+
+    def __enter__(self) -> CsvStream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._fh.close()
+
+
 @dataclass(frozen=True)
 class _Record:
     """One accepted row, in SI units."""
@@ -345,20 +415,45 @@ class _Record:
 
 @dataclass
 class _FileResult:
-    """What reading one file gave: file-level problems (which cannot be skipped), the problems
-    of each checked row (an empty list for a good row), the accepted records and counts."""
+    """What reading one file gave: file-level problems (which cannot be skipped), the accepted
+    rows as columns (arrays, so a million rows cost tens of bytes each, not a Python object),
+    the row problems (the first :data:`MAX_KEPT_PROBLEMS`, all of them counted by kind) and
+    counts."""
 
     problems: list[Problem] = field(default_factory=list)
-    checked: list[list[Problem]] = field(default_factory=list)
-    records: list[_Record] = field(default_factory=list)
+    row_problems: list[Problem] = field(default_factory=list)
+    problem_kinds: collections.Counter = field(default_factory=collections.Counter)
+    n_checked: int = 0
+    n_rejected: int = 0
     n_rows: int = 0
     n_unselected: int = 0
     drivers_seen: set[str] = field(default_factory=set)
+    lines: array = field(default_factory=lambda: array("q"))
+    values: dict[str, array] = field(
+        default_factory=lambda: {c: array("d") for c in _RECORD_FLOATS}
+    )
+    drivers: list[str] = field(default_factory=list)
+
+    def keep(self, record: _Record, names: dict[str, str]) -> None:
+        self.lines.append(record.line)
+        for c in _RECORD_FLOATS:
+            self.values[c].append(getattr(record, c))
+        # Drivers repeat across rows: one string object per distinct id.
+        self.drivers.append(names.setdefault(record.driver, record.driver))
+
+    def reject(self, probs: list[Problem], room: int) -> None:
+        self.n_rejected += 1
+        self.problem_kinds.update(p.kind for p in probs)
+        if room > 0:
+            self.row_problems.extend(probs[:room])
 
 
-def read_csv_table(path: Path, problems: list[Problem]) -> CsvTable | None:
-    """The file's header and rows; None (with a problem appended to ``problems``) if it is
-    missing, unreadable, empty or not CSV."""
+_RECORD_FLOATS = ("speed", "sx_min", "sx_max", "sx", "lane_width", "timestamp")
+
+
+def open_csv_table(path: Path, problems: list[Problem]) -> CsvStream | None:
+    """The file as a :class:`CsvStream`; None (with a problem appended to ``problems``) if it
+    is missing, not a regular file, larger than :data:`MAX_INPUT_BYTES`, unreadable or empty."""
     name = str(path)
     try:
         # Opened without blocking (a FIFO would wait forever), then the open file is checked.
@@ -384,26 +479,23 @@ def read_csv_table(path: Path, problems: list[Problem]) -> CsvTable | None:
             Problem(name, None, None, None, f"cannot read file ({exc.strerror or exc})", "file")
         )
         return None
-    with fh:
-        try:
-            reader = csv.reader(fh)
-            header = next(reader, None)
-            if header is None:
-                problems.append(Problem(name, None, None, None, "empty file (no header)", "file"))
-                return None
-            rows = []
-            prev_line = reader.line_num
-            for fields in reader:
-                line = prev_line + 1
-                prev_line = reader.line_num
-                if fields and any(f.strip() for f in fields):  # blank lines are skipped
-                    rows.append((line, fields))
-        except (csv.Error, UnicodeDecodeError) as exc:
-            problems.append(
-                Problem(name, None, None, None, f"not a readable CSV file ({exc})", "file")
-            )
-            return None
-    return CsvTable([h.strip() for h in header], rows)
+    stream = CsvStream(name, fh, problems)
+    if stream.failed:
+        fh.close()
+        return None
+    return stream
+
+
+def read_csv_table(path: Path, problems: list[Problem]) -> CsvTable | None:
+    """The whole file's header and rows (:func:`open_csv_table`, then every row in a list);
+    None (with a problem appended to ``problems``) if it is missing, unreadable, empty or not
+    CSV."""
+    stream = open_csv_table(path, problems)
+    if stream is None:
+        return None
+    with stream:
+        rows = list(stream)
+    return None if stream.failed else CsvTable(stream.header, rows)
 
 
 def _header_problems(
@@ -566,27 +658,35 @@ def _read_one(
 ) -> _FileResult:
     """Read and check one CSV file (see :class:`_FileResult`)."""
     result = _FileResult()
-    table = read_csv_table(path, result.problems)
-    if table is None:
+    stream = open_csv_table(path, result.problems)
+    if stream is None:
         return result
-    result.problems += _header_problems(str(path), table.header, driver, window)
-    if result.problems:
-        return result
-    reader = _RowReader(str(path), table.header, driver, window, default_lane_width)
-    result.n_rows = len(table.rows)
-    for line, fields in table.rows:
-        if not reader.selected(fields):
-            result.drivers_seen.add((reader._cell(fields, "driver") or "").strip())
-            result.n_unselected += 1
-            continue
-        record, probs = reader.read(line, fields)
-        if probs is None:
-            result.n_unselected += 1
-            continue
-        result.checked.append(probs)
-        if record is not None:
-            result.records.append(record)
+    with stream:
+        result.problems += _header_problems(str(path), stream.header, driver, window)
+        if result.problems:
+            return result
+        reader = _RowReader(str(path), stream.header, driver, window, default_lane_width)
+        names: dict[str, str] = {}
+        for line, fields in stream:
+            result.n_rows += 1
+            if not reader.selected(fields):
+                if len(result.drivers_seen) <= _MAX_DRIVERS_SEEN:
+                    result.drivers_seen.add((reader._cell(fields, "driver") or "").strip())
+                result.n_unselected += 1
+                continue
+            record, probs = reader.read(line, fields)
+            if probs is None:
+                result.n_unselected += 1
+                continue
+            result.n_checked += 1
+            if record is not None:
+                result.keep(record, names)
+            else:
+                result.reject(probs, room=MAX_KEPT_PROBLEMS - len(result.row_problems))
     return result
+
+
+_MAX_DRIVERS_SEEN = 1_000  # other drivers remembered for the "nothing selected" message
 
 
 def read_records(
@@ -622,31 +722,37 @@ def read_records(
 
     results = [(path, _read_one(path, drv, window, float(lane_width))) for path in paths]
     file_problems = [p for _, r in results for p in r.problems]
-    row_problems = [p for _, r in results for probs in r.checked for p in probs]
+    row_problems = [p for _, r in results for p in r.row_problems][:MAX_KEPT_PROBLEMS]
+    n_row_problems = sum(sum(r.problem_kinds.values()) for _, r in results)
     if file_problems:
-        raise RecordsError(file_problems + row_problems)
+        raise RecordsError(file_problems + row_problems, total=len(file_problems) + n_row_problems)
     if row_problems and not skip_invalid:
-        raise RecordsError(row_problems, hint=" (fix them, or skip such rows with --skip-invalid)")
+        raise RecordsError(row_problems, hint=" (fix them, or skip such rows with --skip-invalid)",
+                           total=n_row_problems)  # fmt: skip
     n_read = sum(r.n_rows for _, r in results)
     n_unselected = sum(r.n_unselected for _, r in results)
     if n_read - n_unselected == 0:
         seen = sorted(set().union(*(r.drivers_seen for _, r in results)))
         raise ValueError(_nothing_selected(paths, drv, seen, window, time_window))
-    records = [(path, rec) for path, r in results for rec in r.records]
+
+    def column(name: str) -> np.ndarray:
+        parts = [np.frombuffer(r.values[name], dtype=np.float64) for _, r in results]
+        return np.concatenate(parts) if parts else np.empty(0)
+
+    kinds = sum((r.problem_kinds for _, r in results), collections.Counter())
     return RecordSet(
-        X=np.array([[r.speed, r.sx_min, r.sx_max] for _, r in records], dtype=np.float64).reshape(
-            -1, 3
-        ),
-        y=np.array([r.sx for _, r in records], dtype=np.float64),
-        lane_width=np.array([r.lane_width for _, r in records], dtype=np.float64),
-        timestamp=np.array([r.timestamp for _, r in records], dtype=np.float64),
-        driver=tuple(r.driver for _, r in records),
-        source=tuple(f"{p}: row {r.line}" for p, r in records),
-        range_source=("given",) * len(records),
+        X=np.stack([column("speed"), column("sx_min"), column("sx_max")], axis=1),
+        y=column("sx"),
+        lane_width=column("lane_width"),
+        timestamp=column("timestamp"),
+        driver=tuple(d for _, r in results for d in r.drivers),
+        source=tuple(f"{p}: row {line}" for p, r in results for line in r.lines),
+        range_source=("given",) * sum(len(r.lines) for _, r in results),
         n_read=n_read,
         n_unselected=n_unselected,
         rejected=tuple(row_problems),
-        n_rejected=sum(1 for _, r in results for probs in r.checked if probs),
+        n_rejected=sum(r.n_rejected for _, r in results),
+        rejection_counts=dict(kinds),
     )
 
 

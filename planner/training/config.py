@@ -8,10 +8,24 @@ from typing import Any
 
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.validation import require_choice, require_float, require_int
-from planner.datasets import Dataset, splits_from_source
+from planner.datasets import MAX_ROWS, Dataset, splits_from_source
 from planner.inference.heads import P_HEAD_KINDS
 
 __all__ = ["TrainConfig", "DataSpec"]
+
+
+MAX_LAYERS = 16
+"""Most hidden layers of the backbone or the residual P head."""
+MAX_LAYER_WIDTH = 4096
+"""Widest hidden layer (a 4096-wide layer is already 16 M weights: far beyond this problem)."""
+MAX_EPOCHS = 100_000
+"""Most epochs (``max_epochs``, ``patience``, ``lr_patience``); the shipped models stop near 600."""
+MAX_BATCH_SIZE = 1_000_000
+"""Largest minibatch (a dataset has at most :data:`planner.datasets.MAX_ROWS` rows)."""
+MAX_PHYSICS_DEGREE = 10
+"""Highest degree of the physics P head's speed law (higher degrees only fit noise)."""
+MAX_THREADS = 256
+"""Most torch threads."""
 
 
 @dataclass(frozen=True)
@@ -68,10 +82,12 @@ class TrainConfig:
         object.__setattr__(self, "hidden", tuple(self.hidden))
         if not self.hidden:
             raise ValueError("hidden must name at least one layer width")
+        if len(self.hidden) > MAX_LAYERS:
+            raise ValueError(f"hidden may have at most {MAX_LAYERS} layers, got {len(self.hidden)}")
         for i, width in enumerate(self.hidden):
-            require_int(f"hidden[{i}]", width, minimum=1)
+            require_int(f"hidden[{i}]", width, minimum=1, maximum=MAX_LAYER_WIDTH)
         if self.p_hidden is not None:
-            require_int("p_hidden", self.p_hidden, minimum=0)
+            require_int("p_hidden", self.p_hidden, minimum=0, maximum=MAX_LAYER_WIDTH)
         head = self.p_head
         if head is None:
             head = "hidden" if self.p_hidden else "linear"
@@ -93,11 +109,17 @@ class TrainConfig:
         object.__setattr__(self, "residual_hidden", tuple(self.residual_hidden))
         if not self.residual_hidden:
             raise ValueError("residual_hidden must name at least one layer width")
+        if len(self.residual_hidden) > MAX_LAYERS:
+            raise ValueError(
+                f"residual_hidden may have at most {MAX_LAYERS} layers, "
+                f"got {len(self.residual_hidden)}"
+            )
         for i, width in enumerate(self.residual_hidden):
-            require_int(f"residual_hidden[{i}]", width, minimum=1)
-        require_int("physics_degree", self.physics_degree, minimum=0)
-        for name in ("batch_size", "max_epochs", "patience", "lr_patience"):
-            require_int(name, getattr(self, name), minimum=1)
+            require_int(f"residual_hidden[{i}]", width, minimum=1, maximum=MAX_LAYER_WIDTH)
+        require_int("physics_degree", self.physics_degree, minimum=0, maximum=MAX_PHYSICS_DEGREE)
+        require_int("batch_size", self.batch_size, minimum=1, maximum=MAX_BATCH_SIZE)
+        for name in ("max_epochs", "patience", "lr_patience"):
+            require_int(name, getattr(self, name), minimum=1, maximum=MAX_EPOCHS)
         for name in ("lr_backbone", "lr_head", "grad_clip", "huber_delta"):
             require_float(name, getattr(self, name), 0.0, strict=True)
         for name in ("weight_decay", "min_lr"):
@@ -107,7 +129,7 @@ class TrainConfig:
         if not require_float("lr_factor", self.lr_factor, 0.0, strict=True) < 1.0:
             raise ValueError(f"lr_factor must be in (0, 1), got {self.lr_factor!r}")
         if self.num_threads is not None:
-            require_int("num_threads", self.num_threads, minimum=1)
+            require_int("num_threads", self.num_threads, minimum=1, maximum=MAX_THREADS)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -146,7 +168,9 @@ class DataSpec:
     def __post_init__(self) -> None:
         for name in ("n_baseline", "n_comfort", "n_mobility"):
             if getattr(self, name) is not None:
-                require_int(name, getattr(self, name), minimum=10)
+                require_int(name, getattr(self, name), minimum=10, maximum=MAX_ROWS)
+        for name in ("data_seed", "split_seed"):
+            require_int(name, getattr(self, name), minimum=0)
 
     def source(self, profile: str) -> dict[str, Any]:
         """JSON-ready description of a profile's dataset, enough to regenerate it

@@ -1,0 +1,282 @@
+"""One shard of the comparison study: a contiguous block of episodes, run anywhere, as bytes.
+
+A study of N episodes is cut into shards of ``shard_episodes`` consecutive episode indices
+(:func:`plan_shards`); the cut depends on N and the shard size only, never on how many processes
+run it. :func:`run_shard` runs every policy on one shard and returns its records as bytes (CSV
+rows per policy, and the columns the summary needs as an ``.npz`` of plain arrays), so the same
+function serves the serial loop, local worker processes and Ray tasks on other machines, and the
+merge (:mod:`planner.evaluation.merge`) sees the same bytes whichever ran it. That is why a
+study's outputs are identical across 1 process, N processes and Ray.
+
+Episode ``i`` always has seed ``episode_seeds(seed, N)[i]``; a job carries its shard's slice of
+those seeds.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lc_env.profiles import profile_limit
+from lc_env.scenarios.synthetic import synthetic_scenarios_for_seeds
+from lc_env.scoring import score
+from planner.evaluation.policies import Choice, Policy, make_policy
+
+__all__ = [
+    "CSV_COLUMNS",
+    "SUMMARY_COLUMNS",
+    "ShardJob",
+    "ShardOutput",
+    "plan_shards",
+    "run_shard",
+    "limit_threads",
+]
+
+CSV_COLUMNS = (
+    "episode", "seed", "speed", "sx_min", "sx_max", "policy", "profile", "sx", "duration",
+    "peak_lateral_accel", "meets_limit", "reward", "collision", "min_gap", "head", "clamped",
+    "sx_star", "abs_sx_error",
+)  # fmt: skip
+
+SUMMARY_COLUMNS = (
+    "duration", "peak_lateral_accel", "meets_limit", "collision", "reward", "oracle_reward",
+    "abs_sx_error", "clamped", "head_p", "head_bp",
+)  # fmt: skip
+"""Per-policy columns kept for the summary (``head_p``: the P head planned; ``head_bp``: the
+policy is a gated planner's B or P head)."""
+
+
+@dataclass(frozen=True)
+class ShardJob:
+    """What one shard needs: everything is plain data, so it pickles to any process or node.
+
+    Attributes:
+        index: shard number, from 0.
+        start: first episode index of the shard.
+        seeds: the shard's episode seeds, uint32, shape (n,).
+        policies: policy specs to build (the study's, minus skipped ones), in table order.
+        traffic: ``"synthetic"`` or ``"highway"``.
+        lane_width: S_y, m.
+        safety_check: highway collision check.
+    """
+
+    index: int
+    start: int
+    seeds: np.ndarray
+    policies: tuple[str, ...]
+    traffic: str
+    lane_width: float
+    safety_check: str
+
+    @property
+    def stop(self) -> int:
+        """One past the shard's last episode index."""
+        return self.start + len(self.seeds)
+
+    def describe(self) -> str:
+        """``shard 3 (episodes 600–799)`` for messages."""
+        return f"shard {self.index} (episodes {self.start}–{self.stop - 1})"
+
+
+@dataclass(frozen=True)
+class ShardOutput:
+    """What :func:`run_shard` returns.
+
+    Attributes:
+        index: the job's shard number.
+        episodes: episodes in the shard.
+        scenarios: ``.npy`` bytes of the (n, 3) float64 scenarios [V_s m/s, S_x,min m, S_x,max m].
+        columns: ``.npz`` bytes with ``"<j>/<column>"`` arrays (j: policy position), the
+            :data:`SUMMARY_COLUMNS` of every policy.
+        rows: per policy (same order), the shard's ``episodes.csv`` rows, UTF-8, no header.
+        seconds: wall time of the shard in the process that ran it.
+    """
+
+    index: int
+    episodes: int
+    scenarios: bytes
+    columns: bytes
+    rows: tuple[bytes, ...]
+    seconds: float
+
+
+def plan_shards(episodes: int, shard_episodes: int) -> list[tuple[int, int]]:
+    """``[(start, stop), ...]`` blocks of at most ``shard_episodes`` consecutive episodes."""
+    return [(a, min(a + shard_episodes, episodes)) for a in range(0, episodes, shard_episodes)]
+
+
+_POLICIES: dict[tuple[Any, ...], list[Policy]] = {}  # built once per process and study setup
+
+
+def remember_policies(specs: tuple[str, ...], lane_width: float, policies: list[Policy]) -> None:
+    """Let shards run in this process use policies already built here (the serial study)."""
+    _POLICIES.clear()
+    _POLICIES[(tuple(specs), lane_width)] = list(policies)
+
+
+def _policies(job: ShardJob) -> list[Policy]:
+    key = (job.policies, job.lane_width)
+    if key not in _POLICIES:
+        _POLICIES.clear()
+        _POLICIES[key] = [make_policy(spec, job.lane_width) for spec in job.policies]
+    return _POLICIES[key]
+
+
+def limit_threads(threads: int) -> None:
+    """Give this process ``threads`` BLAS/OpenMP threads (and torch, now or once imported).
+
+    Called first in every worker process: N workers of the machine's default thread count on
+    N cores would oversubscribe it. The environment variables reach libraries imported later
+    (torch reads ``OMP_NUM_THREADS`` at import).
+    """
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[name] = str(threads)
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(threads)
+    except Exception:  # no threadpoolctl or nothing it can limit: the variables still apply
+        pass
+    import sys
+
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(threads)
+
+
+def _synthetic(job: ShardJob, policies: list[Policy]):
+    X = synthetic_scenarios_for_seeds(job.seeds.tolist(), job.lane_width)
+    n = len(X)
+    choices = {p.name: p.choose(X) for p in policies}
+    collisions = {p.name: np.zeros(n, dtype=bool) for p in policies}
+    gaps = {p.name: np.full(n, np.inf) for p in policies}
+    return X, choices, collisions, gaps
+
+
+def _highway(job: ShardJob, policies: list[Policy]):
+    from lc_env.env import LaneChangeEnv
+
+    env = LaneChangeEnv(traffic="highway", lane_width=job.lane_width, safety_check=job.safety_check)
+    n = len(job.seeds)
+    X = np.empty((n, 3))
+    parts = {p.name: ([], [], []) for p in policies}
+    collisions = {p.name: np.zeros(n, dtype=bool) for p in policies}
+    gaps = {p.name: np.empty(n) for p in policies}
+    try:
+        for i, s in enumerate(job.seeds.tolist()):
+            env.reset(seed=int(s))
+            sc = env.scenario
+            X[i] = (sc.speed, sc.sx_min, sc.sx_max)
+            for p in policies:
+                c = p.choose(X[i : i + 1])
+                _, info = env.evaluate(float(c.sx[0]))
+                for store, value in zip(parts[p.name], (c.sx, c.head, c.clamped)):
+                    store.append(value[0])
+                collisions[p.name][i] = info["collision"]
+                gaps[p.name][i] = info["min_gap"]
+    finally:
+        env.close()
+    choices = {
+        name: Choice(np.array(sx, dtype=np.float64), np.array(head), np.array(cl, dtype=bool))
+        for name, (sx, head, cl) in parts.items()
+    }
+    return X, choices, collisions, gaps
+
+
+def _score(p: Policy, X: np.ndarray, choice: Choice, collision, gap, lane_width: float):
+    speed, lo, hi = X[:, 0], X[:, 1], X[:, 2]
+    sx = np.clip(choice.sx, lo, hi)  # float32 observations can put a clamp a rounding outside
+    s = score(sx, speed, lo, hi, profile_limit(p.profile), lane_width, collision)
+    head = np.asarray(choice.head).astype(str)
+    return {
+        "sx": sx,
+        "duration": s.duration,
+        "peak_lateral_accel": s.peak_lateral_accel,
+        "meets_limit": s.meets_limit,
+        "reward": s.reward,
+        "collision": np.asarray(s.collision, dtype=bool),
+        "min_gap": gap,
+        "head": head,
+        "clamped": np.asarray(choice.clamped, dtype=bool),
+        "sx_star": s.sx_star,
+        "abs_sx_error": np.abs(sx - s.sx_star),
+        "oracle_reward": s.reward + s.regret,
+        "head_p": head == "P",
+        "head_bp": np.isin(head, ["B", "P"]),
+    }
+
+
+def _prefixes(job: ShardJob, X: np.ndarray) -> list[str]:
+    """The scenario part of each row (episode, seed, V_s, S_x,min, S_x,max), the same for
+    every policy, so it is formatted once per shard."""
+    return [
+        f"{i},{s},{v!r},{lo!r},{hi!r},"
+        for i, s, v, lo, hi in zip(
+            range(job.start, job.stop),
+            job.seeds.tolist(),
+            X[:, 0].tolist(),
+            X[:, 1].tolist(),
+            X[:, 2].tolist(),
+        )  # fmt: skip
+    ]
+
+
+def _rows(prefixes: list[str], p: Policy, r: dict[str, np.ndarray]) -> bytes:
+    """The policy's ``episodes.csv`` rows: floats as ``repr`` (exact), bools as 0/1.
+
+    Formatted by hand rather than by ``csv.writer``, which took twice as long (formatting is
+    most of a synthetic shard's time); only the policy name and profile can need CSV quoting,
+    and they go through ``csv.writer`` once.
+    """
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="").writerow((p.name, p.profile))
+    middle = buf.getvalue() + ","
+    cols = zip(
+        prefixes, r["sx"].tolist(), r["duration"].tolist(), r["peak_lateral_accel"].tolist(),
+        r["meets_limit"].tolist(), r["reward"].tolist(), r["collision"].tolist(),
+        r["min_gap"].tolist(), r["head"].tolist(), r["clamped"].tolist(), r["sx_star"].tolist(),
+        r["abs_sx_error"].tolist(),
+    )  # fmt: skip
+    text = "".join(
+        [
+            f"{pre}{middle}{sx!r},{T!r},{pk!r},{ok:d},{rew!r},{col:d},{gap!r},{head},{cl:d},"
+            f"{star!r},{err!r}\n"
+            for pre, sx, T, pk, ok, rew, col, gap, head, cl, star, err in cols
+        ]
+    )
+    return text.encode("utf-8")
+
+
+def _npy(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, a, allow_pickle=False)
+    return buf.getvalue()
+
+
+def run_shard(job: ShardJob) -> ShardOutput:
+    """Run every policy of ``job`` on its episodes and return the records (module notes).
+
+    A pure function of ``job``: the same job gives the same bytes in any process.
+    """
+    t0 = time.perf_counter()
+    policies = _policies(job)
+    runner = _synthetic if job.traffic == "synthetic" else _highway
+    X, choices, collisions, gaps = runner(job, policies)
+    columns, rows = {}, []
+    prefixes = _prefixes(job, X)
+    for j, p in enumerate(policies):
+        r = _score(p, X, choices[p.name], collisions[p.name], gaps[p.name], job.lane_width)
+        for name in SUMMARY_COLUMNS:
+            columns[f"{j}/{name}"] = np.ascontiguousarray(r[name])
+        rows.append(_rows(prefixes, p, r))
+    buf = io.BytesIO()
+    np.savez(buf, **columns)
+    return ShardOutput(
+        job.index, len(X), _npy(X), buf.getvalue(), tuple(rows), time.perf_counter() - t0
+    )

@@ -1,0 +1,182 @@
+"""Sharded studies: the same outputs from one process, worker processes and Ray; faults."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from planner.evaluation.config import StudyArgs
+from planner.evaluation.executors import ShardError
+from planner.evaluation.shards import plan_shards
+from planner.evaluation.study import episode_seeds, read_episodes, run_study
+
+POLICIES = ("oracle-comfort", "always-longest", "benchmark-2", "planner-pmobi",
+            "tests.study_helpers:ConstantPolicy@mobility")  # fmt: skip
+OUTPUTS = ("episodes.csv", "summary.json", "summary.md")
+
+
+def _study(out, **kw):
+    base = dict(episodes=45, seed=11, policies=POLICIES, out=str(out), progress=False,
+                figures=False, shard_episodes=8)  # fmt: skip
+    base.update(kw)
+    return run_study(StudyArgs(**base))
+
+
+def _same_outputs(a, b):
+    for name in OUTPUTS:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def test_shards_are_contiguous_blocks_covering_every_episode():
+    assert plan_shards(45, 8) == [(0, 8), (8, 16), (16, 24), (24, 32), (32, 40), (40, 45)]
+    assert plan_shards(8, 8) == [(0, 8)]
+    assert plan_shards(3, 100) == [(0, 3)]
+
+
+@pytest.mark.slow
+def test_worker_processes_give_identical_outputs(tmp_path):
+    one = _study(tmp_path / "one")
+    two = _study(tmp_path / "two", workers=2)
+    _same_outputs(tmp_path / "one", tmp_path / "two")
+    assert one.summary == two.summary
+    run = json.loads((tmp_path / "two" / "run.json").read_text())
+    assert run["shards"] == 6 and run["args"]["workers"] == 2
+    # rows in episode order within each policy, with the study's own seeds
+    rec = read_episodes(tmp_path / "two" / "episodes.csv")
+    assert list(rec) == list(POLICIES)
+    for r in rec.values():
+        assert np.array_equal(r["episode"], np.arange(45))
+        assert np.array_equal(r["seed"], episode_seeds(11, 45))
+    # no shard files left in the result
+    assert sorted(p.name for p in (tmp_path / "two").iterdir()) == sorted(
+        [*OUTPUTS, "run.json", ".lc-planner-output"]
+    )
+
+
+def test_records_read_back_exactly(tmp_path):
+    res = _study(tmp_path / "r", policies=("oracle-baseline", "always-shortest"), episodes=20)
+    rec = res.records["always-shortest"]
+    assert rec["sx"].dtype == np.float64 and rec["clamped"].dtype == bool
+    assert np.array_equal(rec["sx"], rec["sx_min"])  # exact float round trip
+    assert np.array_equal(res.records["oracle-baseline"]["sx"],
+                          res.records["oracle-baseline"]["sx_star"])  # fmt: skip
+
+
+def test_shard_size_changes_results_only_by_float32_rounding(tmp_path):
+    a = read_episodes(_study(tmp_path / "a", shard_episodes=45).out / "episodes.csv")
+    b = read_episodes(_study(tmp_path / "b", shard_episodes=4).out / "episodes.csv")
+    for name in POLICIES:
+        assert np.abs(a[name]["sx"] - b[name]["sx"]).max() < 1e-3
+        assert np.array_equal(a[name]["speed"], b[name]["speed"])
+
+
+@pytest.mark.slow
+def test_highway_shards_in_workers_are_identical(tmp_path):
+    kw = dict(traffic="highway", episodes=6, shard_episodes=2,
+              policies=("oracle-baseline", "benchmark-3"))  # fmt: skip
+    _study(tmp_path / "one", **kw)
+    _study(tmp_path / "two", workers=2, **kw)
+    _same_outputs(tmp_path / "one", tmp_path / "two")
+
+
+@pytest.mark.slow
+def test_a_worker_that_dies_names_its_shard_and_keeps_the_previous_result(tmp_path, monkeypatch):
+    out = tmp_path / "keep"
+    _study(out, policies=("oracle-baseline",))
+    before = {n: (out / n).read_bytes() for n in OUTPUTS}
+    monkeypatch.setenv("LC_TEST_DRIVER_PID", str(os.getpid()))
+    with pytest.raises(ShardError, match=r"shard \d+ \(episodes \d+–\d+\) failed: its worker"):
+        _study(out, policies=("tests.study_helpers:DiesOutsideTheDriver",), workers=2, seed=5)
+    assert {n: (out / n).read_bytes() for n in OUTPUTS} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep"]  # no partial directory
+
+
+def test_a_policy_error_in_a_shard_is_one_value_error_naming_the_shard(tmp_path):
+    with pytest.raises(ValueError, match=r"^shard \d+ \(episodes .*non-finite action"):
+        _study(tmp_path / "nan", policies=("tests.study_helpers:NaNOnWideRanges",))
+    assert not (tmp_path / "nan").exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_cli_worker_death_is_one_line_exit_1(tmp_path):
+    out = tmp_path / "d"
+    env = dict(os.environ, LC_TEST_DRIVER_PID="1")  # every process is "outside the driver"…
+    # …but the driver itself only builds the policy; it never calls predict.
+    cmd = [sys.executable, "-m", "planner.cli", "benchmark", "--episodes", "10", "--out", str(out),
+           "--policies", "tests.study_helpers:DiesOutsideTheDriver", "--workers", "2",
+           "--no-figures", "--no-progress"]  # fmt: skip
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 1, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "shard 0 (episodes 0–9) failed: its worker process died" in lines[0]
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "field, value, match",
+    [("workers", 0, "workers"), ("workers", 10**6, "workers"), ("shard_episodes", 0, "shard"),
+     ("worker_threads", 0, "worker_threads"), ("ray", 3, "ray")],
+)  # fmt: skip
+def test_bad_shard_options_are_refused(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        StudyArgs(**{field: value})
+
+
+@pytest.fixture(scope="module")
+def ray_instance():
+    """One local Ray instance of 2 CPUs for the module's Ray tests (the study reuses it)."""
+    ray = pytest.importorskip("ray", reason="the ray extra is not installed")
+    path = os.pathsep.join(p for p in sys.path if p and os.path.isdir(p))
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": {"PYTHONPATH": path,
+                                       "LC_TEST_DRIVER_PID": str(os.getpid())}})  # fmt: skip
+    yield ray
+    ray.shutdown()
+
+
+@pytest.mark.slow
+def test_ray_tasks_give_identical_outputs(tmp_path, ray_instance):
+    _study(tmp_path / "one")
+    _study(tmp_path / "ray", ray="", workers=2)
+    _same_outputs(tmp_path / "one", tmp_path / "ray")
+    kw = dict(traffic="highway", episodes=4, shard_episodes=2,
+              policies=("oracle-baseline", "benchmark-3"))  # fmt: skip
+    _study(tmp_path / "h1", **kw)
+    _study(tmp_path / "h2", ray="", **kw)
+    _same_outputs(tmp_path / "h1", tmp_path / "h2")
+    assert ray_instance.is_initialized()  # the study used the running instance, not its own
+
+
+@pytest.mark.slow
+def test_a_dead_ray_task_names_its_shard(tmp_path, ray_instance):
+    # The instance's tasks know the test's pid (the fixture's runtime_env), so they die.
+    with pytest.raises(ShardError, match=r"shard \d+ \(episodes .*\) failed: its worker process"):
+        _study(tmp_path / "dead", ray="", policies=("tests.study_helpers:DiesOutsideTheDriver",))
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_ray_starts_and_stops_its_own_local_instance(tmp_path, monkeypatch):
+    ray = pytest.importorskip("ray", reason="the ray extra is not installed")
+    if ray.is_initialized():
+        ray.shutdown()
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    _study(tmp_path / "own", ray="", workers=2, episodes=16,
+           policies=("oracle-comfort", "tests.study_helpers:ConstantPolicy"))  # fmt: skip
+    assert not ray.is_initialized()
+    assert (tmp_path / "own" / "summary.json").is_file()
+
+
+def test_ray_without_the_extra_says_how_to_install_it(tmp_path, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "ray" else real(name, *a))  # fmt: skip
+    with pytest.raises(ValueError, match=r"pip install -e '\.\[ray\]'"):
+        _study(tmp_path / "x", ray="")
+    assert list(tmp_path.iterdir()) == []

@@ -1,0 +1,97 @@
+"""Agent sweeps: runs in parallel, one artifact each, a table; a failed run does not stop the
+others (issue 15, items 3 and 4)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+import planner  # noqa: E402
+from planner.agents.config import SweepArgs  # noqa: E402
+from planner.agents.sweep import run_sweep  # noqa: E402
+from planner.cli import main  # noqa: E402
+
+TINY = dict(algos=("td3",), profiles=("comfort",), seeds=(0, 1), timesteps=300, eval_freq=150,
+            eval_episodes=20, progress=False)  # fmt: skip
+
+
+def _check_output(out: Path, ok: list[str], failed: list[str]) -> list[dict]:
+    rows = json.loads((out / "runs.json").read_text())
+    assert [r["name"] for r in rows if r["status"] == "ok"] == ok
+    assert [r["name"] for r in rows if r["status"] == "failed"] == failed
+    for name in ok:
+        agent = planner.load(out / "runs" / name)  # a verified agent artifact
+        assert agent.name == name
+    assert sorted(p.name for p in (out / "runs").iterdir()) == sorted(ok)
+    table = (out / "table.md").read_text()
+    assert "| td3 | " in table and f"{len(ok)}/{len(ok) + len(failed)} |" in table
+    return rows
+
+
+@pytest.mark.slow
+def test_a_sweep_in_two_workers_writes_one_agent_per_run_and_a_table(tmp_path):
+    res = run_sweep(SweepArgs(out=str(tmp_path / "s"), workers=2, **TINY))
+    assert res.failed == []
+    rows = _check_output(tmp_path / "s", ["td3-comfort-seed0", "td3-comfort-seed1"], [])
+    assert all(r["timesteps"] == 300 and r["mean_abs_sx_error"] >= 0 for r in rows)
+    assert rows[0]["seed"] == 0 and rows[1]["seed"] == 1
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(d.name))
+    return out
+
+
+@pytest.mark.slow
+def test_a_run_whose_process_dies_is_reported_and_the_others_finish(tmp_path):
+    out = tmp_path / "s"
+    cmd = [sys.executable, "-m", "planner.cli", "sweep", "--algos", "td3", "--profiles",
+           "comfort", "--seeds", "0", "1", "--timesteps", "300", "--eval-freq", "150",
+           "--eval-episodes", "20", "--workers", "2", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    workers: list[int] = []
+    while len(workers) < 2 and time.monotonic() < deadline:
+        # spawn's children: the resource tracker is one more, the run processes the rest
+        workers = [p for p in _children(proc.pid)
+                   if "multiprocessing.spawn" in Path(f"/proc/{p}/cmdline").read_text()
+                   and "resource_tracker" not in Path(f"/proc/{p}/cmdline").read_text()]  # fmt: skip
+        time.sleep(0.1)
+    assert len(workers) == 2, "the sweep did not start two run processes"
+    victim = min(workers)  # the first started: seed 0
+    os.kill(victim, signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 1, stderr
+    rows = _check_output(out, ["td3-comfort-seed1"], ["td3-comfort-seed0"])
+    assert "its worker process died (exit code -9)" in rows[0]["error"]
+    assert "1 of 2 runs failed: td3-comfort-seed0" in stdout
+    assert "td3-comfort-seed0`: its worker process died" in (out / "table.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [(["--seeds", "-1"], "seeds must be"), (["--algos", "td3", "td3"], "algos must not repeat"),
+     (["--workers", "0"], "workers must be"), (["--timesteps", "0"], "timesteps must be"),
+     (["--seeds", *map(str, range(400)), "--profiles", "comfort", "mobility", "baseline"],
+      "at most 1000 runs")],
+)  # fmt: skip
+def test_bad_sweep_options_are_one_line(tmp_path, capsys, argv, needle):
+    assert main(["sweep", "--out", str(tmp_path / "o"), *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert list(tmp_path.iterdir()) == []
