@@ -119,6 +119,12 @@ def _check_parses(argv: list[str]) -> None:
         parser = argparse.ArgumentParser()
         add_arguments(parser, module.Args)
         from_namespace(module.Args, parser.parse_args(args[1:]))
+    elif prog == ".venv/bin/ray":  # the cluster page's `ray start` / `ray stop`
+        pytest.importorskip("ray", reason="the ray extra is not installed")
+        from ray.scripts.scripts import cli
+
+        command = cli.commands[args[0]]  # KeyError: not a ray subcommand
+        command.make_context(args[0], list(args[1:]))  # click's parse only, nothing runs
     elif prog in ("python3", ".venv/bin/pip"):
         pass  # the setup commands, which CI runs from the README
     else:

@@ -252,7 +252,7 @@ def _killed_run(c: Ctx, sig: int) -> None:
     subprocess.run(_bench(out, 20), check=True, capture_output=True)
     proc = subprocess.Popen(_bench(out, 400_000), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)  # fmt: skip
-    time.sleep(4.0)  # into its episodes
+    time.sleep(2.5)  # into its episodes
     proc.send_signal(sig)
     proc.wait(timeout=60)
     _complete(out)  # the previous result, whole

@@ -184,11 +184,12 @@ def test_kill_study(tmp_path, capsys):
 
 def test_study_scaling(tmp_path, capsys):
     out = tmp_path / "s.json"
-    argv = ["--highway-episodes", "4", "--synthetic-episodes", "300", "--json", str(out)]
+    argv = ["--highway-episodes", "4", "--synthetic-episodes", "300", "--no-ray", "--no-parquet",
+            "--policies", "oracle-comfort", "benchmark-1", "--json", str(out)]  # fmt: skip
     assert load_script("study_scaling").main(argv) == 0
     r = json.loads(out.read_text())
     assert all(r["identical"].values()) and set(r["highway"]) >= {"workers_1", "workers_2"}
-    assert r["synthetic"]["peak_rss_mib"] > 0 and r["synthetic"]["csv_bytes"] > 0
+    assert r["synthetic"]["peak_rss_mib"] > 0 and r["synthetic"]["records_bytes"] > 0
 
 
 def test_record_reading_memory(tmp_path, capsys):

@@ -180,3 +180,26 @@ def test_ray_without_the_extra_says_how_to_install_it(tmp_path, monkeypatch):
     with pytest.raises(ValueError, match=r"pip install -e '\.\[ray\]'"):
         _study(tmp_path / "x", ray="")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_parquet_records_hold_what_the_csv_holds(tmp_path):
+    pytest.importorskip("pyarrow", reason="the parquet extra is not installed")
+    csv_run = _study(tmp_path / "csv")
+    pq_run = _study(tmp_path / "pq", records="parquet")
+    assert (tmp_path / "pq" / "episodes.parquet").is_file()
+    assert not (tmp_path / "pq" / "episodes.csv").exists()
+    assert pq_run.summary == csv_run.summary
+    a, b = csv_run.records, pq_run.records
+    assert list(a) == list(b)
+    for name in a:
+        for col, values in a[name].items():
+            assert np.array_equal(values, b[name][col]), (name, col)
+
+
+@pytest.mark.slow
+def test_parquet_records_are_identical_from_workers(tmp_path):
+    pytest.importorskip("pyarrow", reason="the parquet extra is not installed")
+    _study(tmp_path / "one", records="parquet")
+    _study(tmp_path / "two", records="parquet", workers=2)
+    for name in ("episodes.parquet", "summary.json"):
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()

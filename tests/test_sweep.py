@@ -95,3 +95,26 @@ def test_bad_sweep_options_are_one_line(tmp_path, capsys, argv, needle):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_a_sweep_as_ray_tasks(tmp_path, monkeypatch):
+    ray = pytest.importorskip("ray", reason="the ray extra is not installed")
+    if ray.is_initialized():
+        ray.shutdown()
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    res = run_sweep(SweepArgs(out=str(tmp_path / "s"), ray="", workers=2, **TINY))
+    assert res.failed == [] and not ray.is_initialized()  # its own instance, stopped again
+    _check_output(tmp_path / "s", ["td3-comfort-seed0", "td3-comfort-seed1"], [])
+
+
+def test_sweep_ray_without_the_extra_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "ray" else real(name, *a))  # fmt: skip
+    assert main(["sweep", "--ray", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pip install -e '.[ray]'" in err[0]
+    assert list(tmp_path.iterdir()) == []

@@ -12,7 +12,8 @@ not summed). In the same run:
 1. highway traffic, ``--highway-episodes``: ``--workers 1``, ``--workers 2`` and, with the ray
    extra, ``--ray --workers 2`` (a new local instance of 2 CPUs, whose start is in the time);
 2. the three outputs compared byte for byte (``summary.json``, ``episodes.csv``);
-3. synthetic traffic, ``--synthetic-episodes``, in one process: peak resident memory.
+3. synthetic traffic, ``--synthetic-episodes``, in one process: peak resident memory, time and
+   the size of ``episodes.csv``; then the same with ``--records parquet`` (with pyarrow).
 
 Targets: ``--workers 2`` ≥ 1.6× and Ray ≥ 1.4× faster than ``--workers 1``; peak memory of a
 1,000,000-episode synthetic study ≤ 1 GiB.
@@ -42,6 +43,9 @@ class Args:
 
     highway_episodes: int = arg(4_000, "highway episodes of the speed-up runs")
     synthetic_episodes: int = arg(1_000_000, "synthetic episodes of the memory run")
+    policies: tuple[str, ...] | None = arg(None, "policies (default: the study's, all)")
+    ray: bool = arg(True, "leave out the Ray run")
+    parquet: bool = arg(True, "leave out the synthetic run with --records parquet")
     json: str | None = arg(None, "write the results to this JSON file", metavar="FILE")
 
     def __post_init__(self) -> None:
@@ -79,6 +83,13 @@ def _same(a: Path, b: Path) -> bool:
     )
 
 
+def _print_synthetic(m: str, fmt: str, r: dict) -> None:
+    print(
+        f"synthetic {m} episodes, one process, records as {fmt}: {r['seconds']:.1f} s, peak "
+        f"{r['peak_rss_mib']:.0f} MiB, episodes.{fmt} {r['records_bytes'] / 2**30:.2f} GiB"
+    )
+
+
 def _load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
@@ -87,7 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(Args, argv, __doc__.split("\n\n")[0])
     if args.json:
         check_output_path("--json", args.json)  # before the work, not after it
-    has_ray = importlib.util.find_spec("ray") is not None
+    has_ray = args.ray and importlib.util.find_spec("ray") is not None
+    policies = ["--policies", *args.policies] if args.policies else []
     result: dict = {"args": asdict(args), "date": datetime.now(timezone.utc).isoformat(),
                     "machine": {"cpus": os.cpu_count(), "cpu": platform.processor(),
                                 "load_before": _load()}}  # fmt: skip
@@ -95,12 +107,14 @@ def main(argv: list[str] | None = None) -> int:
         w = Path(work)
         n = str(args.highway_episodes)
         highway = {
-            "workers_1": _run(w / "h1", "--traffic", "highway", "--episodes", n),
-            "workers_2": _run(w / "h2", "--traffic", "highway", "--episodes", n, "--workers", "2"),
+            "workers_1": _run(w / "h1", "--traffic", "highway", "--episodes", n, *policies),
+            "workers_2": _run(
+                w / "h2", "--traffic", "highway", "--episodes", n, "--workers", "2", *policies
+            ),  # fmt: skip
         }
         if has_ray:
             highway["ray_2"] = _run(w / "hr", "--traffic", "highway", "--episodes", n, "--ray",
-                                    "--workers", "2")  # fmt: skip
+                                    "--workers", "2", *policies)  # fmt: skip
         base = highway["workers_1"]["seconds"]
         for r in highway.values():
             r["speedup"] = base / r["seconds"]
@@ -114,15 +128,20 @@ def main(argv: list[str] | None = None) -> int:
         for d in ("h1", "h2", "hr"):  # free the disk before the big run
             subprocess.run(["rm", "-rf", str(w / d)], check=True)
         m = str(args.synthetic_episodes)
-        synthetic = _run(w / "s", "--episodes", m)
-        synthetic["csv_bytes"] = (w / "s" / "episodes.csv").stat().st_size
+        synthetic = _run(w / "s", "--episodes", m, *policies)
+        synthetic["records_bytes"] = (w / "s" / "episodes.csv").stat().st_size
         result["synthetic"] = synthetic
-        print(f"synthetic {m} episodes, one process: {synthetic['seconds']:.1f} s, peak "
-              f"{synthetic['peak_rss_mib']:.0f} MiB, episodes.csv "
-              f"{synthetic['csv_bytes'] / 2**30:.2f} GiB")  # fmt: skip
+        _print_synthetic(m, "csv", synthetic)
+        subprocess.run(["rm", "-rf", str(w / "s")], check=True)
+        if args.parquet and importlib.util.find_spec("pyarrow") is not None:
+            pq = _run(w / "p", "--episodes", m, "--records", "parquet", *policies)
+            pq["records_bytes"] = (w / "p" / "episodes.parquet").stat().st_size
+            result["synthetic_parquet"] = pq
+            _print_synthetic(m, "parquet", pq)
     result["machine"]["load_after"] = _load()
     if not has_ray:
-        result["ray"] = "not installed (pip install -e '.[ray]'): Ray runs were left out"
+        result["ray"] = ("left out (--no-ray)" if not args.ray else
+                         "not installed (pip install -e '.[ray]'): Ray runs were left out")  # fmt: skip
     if args.json:
         write_json(result, args.json)
         print("wrote", args.json)

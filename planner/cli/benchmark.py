@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     print("Paper (§IV.D.3) side by side:\n")
     print(paper_comparison_markdown(result.summary))
     print(
-        f"wrote {result.out}/ (episodes.csv, summary.json, summary.md, run.json"
+        f"wrote {result.out}/ (episodes.{study.records}, summary.json, summary.md, run.json"
         + (", figures" if study.figures else "")
         + f") in {result.wall_time:.1f} s"
     )

@@ -50,6 +50,9 @@ MAX_EPISODES = 100_000_000
 """Most episodes a study may have; the memory and disk it needs are also checked before it runs
 (:func:`planner.evaluation.study.run_study`)."""
 
+RECORD_FORMATS = ("csv", "parquet")
+"""File formats of a study's episode records."""
+
 MAX_WORKERS = 256
 """Most local worker processes (``workers``)."""
 
@@ -83,6 +86,9 @@ class StudyArgs:
             new local instance of ``workers`` CPUs, or a cluster address (``"auto"``,
             ``"ray://host:10001"``); None (default) for no Ray.
         worker_threads: BLAS/torch threads of each worker process or Ray task.
+        records: the episode records' file, ``"csv"`` (``episodes.csv``) or ``"parquet"``
+            (``episodes.parquet``, typed columns, zstd: about 4× smaller and faster to write;
+            needs the ``parquet`` extra).
         shard_episodes: episodes per shard; None for the traffic source's default
             (:data:`SHARD_EPISODES`). Outputs depend on it only through batching of float32
             network inference, and never on ``workers`` or ``ray``.
@@ -118,6 +124,7 @@ class StudyArgs:
         const="",
     )
     worker_threads: int = arg(1, "BLAS/torch threads per worker process or Ray task")
+    records: str = arg("csv", "episode records file format", choices=RECORD_FORMATS)
     shard_episodes: int | None = arg(
         None, "episodes per shard (default: 20000 synthetic, 100 highway)", metavar="N"
     )
@@ -138,6 +145,7 @@ class StudyArgs:
         require_int("worker_threads", self.worker_threads, minimum=1, maximum=MAX_WORKERS)
         if self.ray is not None and not isinstance(self.ray, str):
             raise ValueError(f"ray must be a cluster address (str) or None, got {self.ray!r}")
+        require_choice("records", self.records, RECORD_FORMATS)
         if self.shard_episodes is not None:
             require_int("shard_episodes", self.shard_episodes, minimum=1,
                         maximum=MAX_SHARD_EPISODES)  # fmt: skip

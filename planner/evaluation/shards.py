@@ -3,7 +3,8 @@
 A study of N episodes is cut into shards of ``shard_episodes`` consecutive episode indices
 (:func:`plan_shards`); the cut depends on N and the shard size only, never on how many processes
 run it. :func:`run_shard` runs every policy on one shard and returns its records as bytes (CSV
-rows per policy, and the columns the summary needs as an ``.npz`` of plain arrays), so the same
+rows or a Parquet table per policy, and the columns the summary needs as an ``.npz`` of plain
+arrays), so the same
 function serves the serial loop, local worker processes and Ray tasks on other machines, and the
 merge (:mod:`planner.evaluation.merge`) sees the same bytes whichever ran it. That is why a
 study's outputs are identical across 1 process, N processes and Ray.
@@ -31,6 +32,7 @@ from planner.evaluation.policies import Choice, Policy, make_policy
 __all__ = [
     "CSV_COLUMNS",
     "SUMMARY_COLUMNS",
+    "parquet_schema",
     "ShardJob",
     "ShardOutput",
     "plan_shards",
@@ -64,6 +66,7 @@ class ShardJob:
         traffic: ``"synthetic"`` or ``"highway"``.
         lane_width: S_y, m.
         safety_check: highway collision check.
+        records: format of the episode records, ``"csv"`` or ``"parquet"`` (pyarrow).
     """
 
     index: int
@@ -73,6 +76,7 @@ class ShardJob:
     traffic: str
     lane_width: float
     safety_check: str
+    records: str = "csv"
 
     @property
     def stop(self) -> int:
@@ -94,7 +98,8 @@ class ShardOutput:
         scenarios: ``.npy`` bytes of the (n, 3) float64 scenarios [V_s m/s, S_x,min m, S_x,max m].
         columns: ``.npz`` bytes with ``"<j>/<column>"`` arrays (j: policy position), the
             :data:`SUMMARY_COLUMNS` of every policy.
-        rows: per policy (same order), the shard's ``episodes.csv`` rows, UTF-8, no header.
+        rows: per policy (same order), the shard's episode records: ``episodes.csv`` rows
+            (UTF-8, no header) or one Parquet file's bytes (:data:`PARQUET_SCHEMA`).
         seconds: wall time of the shard in the process that ran it.
     """
 
@@ -253,6 +258,32 @@ def _rows(prefixes: list[str], p: Policy, r: dict[str, np.ndarray]) -> bytes:
     return text.encode("utf-8")
 
 
+def parquet_schema():
+    """The Arrow schema of ``episodes.parquet``: the CSV's columns, typed (pyarrow)."""
+    import pyarrow as pa
+
+    types = {"episode": pa.int64(), "seed": pa.int64(), "policy": pa.string(),
+             "profile": pa.string(), "meets_limit": pa.bool_(), "collision": pa.bool_(),
+             "head": pa.string(), "clamped": pa.bool_()}  # fmt: skip
+    return pa.schema([(c, types.get(c, pa.float64())) for c in CSV_COLUMNS])
+
+
+def _parquet(job: ShardJob, X: np.ndarray, p: Policy, r: dict[str, np.ndarray]) -> bytes:
+    """The policy's records as one Parquet file (zstd-compressed columns)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    n = len(X)
+    cols = {"episode": np.arange(job.start, job.stop, dtype=np.int64),
+            "seed": job.seeds.astype(np.int64), "speed": X[:, 0], "sx_min": X[:, 1],
+            "sx_max": X[:, 2], "policy": np.full(n, p.name), "profile": np.full(n, p.profile)}  # fmt: skip
+    cols |= {c: r[c] for c in CSV_COLUMNS if c not in cols}
+    table = pa.table({c: cols[c] for c in CSV_COLUMNS}, schema=parquet_schema())
+    buf = io.BytesIO()
+    pq.write_table(table, buf, compression="zstd")
+    return buf.getvalue()
+
+
 def _npy(a: np.ndarray) -> bytes:
     buf = io.BytesIO()
     np.save(buf, a, allow_pickle=False)
@@ -269,12 +300,12 @@ def run_shard(job: ShardJob) -> ShardOutput:
     runner = _synthetic if job.traffic == "synthetic" else _highway
     X, choices, collisions, gaps = runner(job, policies)
     columns, rows = {}, []
-    prefixes = _prefixes(job, X)
+    prefixes = _prefixes(job, X) if job.records == "csv" else None
     for j, p in enumerate(policies):
         r = _score(p, X, choices[p.name], collisions[p.name], gaps[p.name], job.lane_width)
         for name in SUMMARY_COLUMNS:
             columns[f"{j}/{name}"] = np.ascontiguousarray(r[name])
-        rows.append(_rows(prefixes, p, r))
+        rows.append(_rows(prefixes, p, r) if prefixes is not None else _parquet(job, X, p, r))
     buf = io.BytesIO()
     np.savez(buf, **columns)
     return ShardOutput(

@@ -59,6 +59,7 @@ from planner.evaluation.shards import (
     SUMMARY_COLUMNS,
     ShardJob,
     ShardOutput,
+    parquet_schema,
     plan_shards,
     remember_policies,
 )
@@ -106,7 +107,8 @@ class StudyResult:
         (:func:`read_episodes`); a large study's rows are never all in memory before that."""
         if self.out is None:
             raise ValueError("records: this result has no output directory")
-        return read_episodes(self.out / "episodes.csv")
+        parquet = self.out / "episodes.parquet"
+        return read_episodes(parquet if parquet.exists() else self.out / "episodes.csv")
 
 
 def episode_seeds(seed: int, n: int) -> np.ndarray:
@@ -255,7 +257,7 @@ class _Spool:
         self._name(out.index, "X.npy").write_bytes(out.scenarios)
         self._name(out.index, "npz").write_bytes(out.columns)
         for j, rows in enumerate(out.rows):
-            self._name(out.index, f"p{j:03d}.csv").write_bytes(rows)
+            self._name(out.index, f"p{j:03d}.rows").write_bytes(rows)
         self.seconds[out.index] = out.seconds
 
     def column(self, j: int, name: str) -> np.ndarray:
@@ -274,12 +276,22 @@ class _Spool:
         )
 
     def write_csv(self, path: Path) -> None:
+        """``episodes.csv``: the header, then each policy's rows, shard after shard."""
         with open(path, "wb") as dst:
             dst.write((",".join(CSV_COLUMNS) + "\n").encode())
             for j in range(self.n_policies):
                 for k in range(self.n_shards):
-                    with open(self._name(k, f"p{j:03d}.csv"), "rb") as src:
+                    with open(self._name(k, f"p{j:03d}.rows"), "rb") as src:
                         shutil.copyfileobj(src, dst, 1 << 20)
+
+    def write_parquet(self, path: Path) -> None:
+        """``episodes.parquet``: each policy's shards as row groups, in the CSV's order."""
+        import pyarrow.parquet as pq
+
+        with pq.ParquetWriter(path, parquet_schema(), compression="zstd") as writer:
+            for j in range(self.n_policies):
+                for k in range(self.n_shards):
+                    writer.write_table(pq.read_table(self._name(k, f"p{j:03d}.rows")))
 
 
 def _policy_summaries(spool: _Spool, policies: list[Policy]) -> dict[str, dict]:
@@ -294,7 +306,9 @@ def _jobs(args: StudyArgs, policies: list[Policy]) -> list[ShardJob]:
     seeds = episode_seeds(args.seed, args.episodes)
     specs = tuple(p.name for p in policies)
     return [
-        ShardJob(k, a, seeds[a:b], specs, args.traffic, args.lane_width, args.safety_check)
+        ShardJob(
+            k, a, seeds[a:b], specs, args.traffic, args.lane_width, args.safety_check, args.records
+        )  # fmt: skip
         for k, (a, b) in enumerate(plan_shards(args.episodes, args.shard_size))
     ]
 
@@ -327,6 +341,8 @@ def run_study(args: StudyArgs) -> StudyResult:
     # Held from here: a second run into args.out fails at once, not after the episodes.
     if args.ray is not None and importlib.util.find_spec("ray") is None:
         raise ValueError(RAY_INSTALL_HINT)
+    if args.records == "parquet" and importlib.util.find_spec("pyarrow") is None:
+        raise ValueError(PARQUET_INSTALL_HINT)
     with claimed_output("out", args.out, "dir", "benchmark"):
         policies, skipped = _resolve_policies(args)
         _check_resources(args, len(policies))
@@ -348,7 +364,10 @@ def run_study(args: StudyArgs) -> StudyResult:
             summary = _summary(args, scenario, _policy_summaries(spool, policies))
             del scenario
             compute_time = time.perf_counter() - t0
-            spool.write_csv(tmp / "episodes.csv")
+            if args.records == "parquet":
+                spool.write_parquet(tmp / "episodes.parquet")
+            else:
+                spool.write_csv(tmp / "episodes.csv")
             shard_seconds = sum(spool.seconds.values())
             shutil.rmtree(spool.dir)
             _write_outputs(tmp, args, summary, policies)
@@ -367,12 +386,15 @@ def run_study(args: StudyArgs) -> StudyResult:
 
 
 def read_episodes(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarray]]:
-    """A study's ``episodes.csv`` as ``{policy: {column: array (episodes,)}}``.
+    """A study's ``episodes.csv`` (or ``episodes.parquet``) as ``{policy: {column: array
+    (episodes,)}}``.
 
     Floats come back exactly (the CSV holds their ``repr``); ``meets_limit``, ``collision`` and
     ``clamped`` are bool, ``episode`` and ``seed`` int64, ``head``, ``policy`` and ``profile``
-    str. Reads the whole file: for large studies, read it in chunks with a CSV library instead.
+    str. Reads the whole file: for large studies, read it in chunks (pandas, pyarrow) instead.
     """
+    if Path(path).suffix == ".parquet":
+        return _read_parquet(path)
     ints, bools, strs = {"episode", "seed"}, {"meets_limit", "collision", "clamped"}, {
         "policy", "profile", "head"}  # fmt: skip
     lists: dict[str, dict[str, list]] = {}
@@ -397,6 +419,33 @@ def read_episodes(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
             if c in bools
             else np.array(v, dtype=np.float64)
             for c, v in cols.items()
+        }
+    return out
+
+
+PARQUET_INSTALL_HINT = (
+    "--records parquet needs pyarrow: pip install -e '.[parquet]' (or pip install pyarrow)"
+)
+
+
+def _read_parquet(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarray]]:
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    if table.column_names != list(CSV_COLUMNS):
+        raise ValueError(
+            f"{path}: not a study's episodes.parquet (columns {table.column_names[:4]} …)"
+        )
+    policy = np.asarray(table.column("policy").to_pylist())
+    out = {}
+    for name in dict.fromkeys(policy.tolist()):
+        rows = np.flatnonzero(policy == name)
+        sub = table.take(rows)
+        out[name] = {
+            c: np.asarray(sub.column(c).to_pylist(), dtype=str)
+            if c in ("policy", "profile", "head")
+            else sub.column(c).to_numpy()
+            for c in CSV_COLUMNS
         }
     return out
 
