@@ -9,6 +9,9 @@ T = S_x / V_s grows with S_x and peak |a_y| falls with S_x, so
     S_x* = clip(sqrt(6 S_y V_s² / a_lim), S_x,min, S_x,max),
     limit reachable  ⇔  sqrt(6 S_y V_s² / a_lim) ≤ S_x,max.
 
+For the quintic family (:mod:`lc_env.families`) the same argument holds with 10/√3 in place of
+6: its S_x* is √((10/√3)/6) ≈ 0.981 times the cubic's wherever neither is clipped.
+
 :func:`optimal_sx_with_feasibility` / :func:`optimal_sx` are the validated, vectorised forms (the
 oracle's labels, the scoring of batches); :func:`optimal_sx_one` is the same formula on plain
 floats for the environment's per-episode hot path (a test checks they agree bit for bit).
@@ -22,6 +25,7 @@ import math
 import numpy as np
 
 from lc_env.constants import DEFAULT_LANE_WIDTH
+from lc_env.families import Family
 from lc_env.trajectory import sx_for_peak_accel
 from lc_env.validation import require_ordered_range, require_positive
 
@@ -73,6 +77,8 @@ def optimal_sx_with_feasibility(
     sx_max: object,
     a_lim: object,
     sy: object = DEFAULT_LANE_WIDTH,
+    *,
+    family: str | Family = "cubic",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Closed-form S_x* (m) and whether the limit can be met inside the range.
 
@@ -80,12 +86,13 @@ def optimal_sx_with_feasibility(
         speed: V_s, m/s (> 0). sx_min, sx_max: feasible range, m (0 < sx_min < sx_max).
         a_lim: peak lateral-acceleration limit, m/s² (> 0). sy: lateral displacement, m (> 0).
         All broadcast together.
+        family: ``"cubic"`` (the paper's) or ``"quintic"``.
 
     Returns:
         ``(sx_star, feasible)``: float64 and bool arrays of the broadcast shape.
     """
     v, lo, hi, a, s = scenario_arrays(speed, sx_min, sx_max, a_lim, sy)
-    unconstrained = sx_for_peak_accel(v, a, s)
+    unconstrained = sx_for_peak_accel(v, a, s, family=family)
     return np.clip(unconstrained, lo, hi), within_limit(unconstrained, hi)
 
 
@@ -95,22 +102,31 @@ def optimal_sx(
     sx_max: object,
     a_lim: object,
     sy: object = DEFAULT_LANE_WIDTH,
+    *,
+    family: str | Family = "cubic",
 ) -> np.ndarray:
     """Closed-form S_x*, m; see :func:`optimal_sx_with_feasibility` for the arguments."""
-    return optimal_sx_with_feasibility(speed, sx_min, sx_max, a_lim, sy)[0]
+    return optimal_sx_with_feasibility(speed, sx_min, sx_max, a_lim, sy, family=family)[0]
 
 
 def optimal_sx_one(
-    speed: float, sx_min: float, sx_max: float, a_lim: float, sy: float = DEFAULT_LANE_WIDTH
+    speed: float,
+    sx_min: float,
+    sx_max: float,
+    a_lim: float,
+    sy: float = DEFAULT_LANE_WIDTH,
+    family: Family | None = None,
 ) -> tuple[float, bool]:
     """:func:`optimal_sx_with_feasibility` for one scenario, in plain Python floats.
 
     The environment's fast path: inputs are trusted to be valid finite floats (the caller has
-    validated them), so nothing here allocates numpy arrays. Same operations in the same order
+    validated them, and passes a :class:`Family`, or None for the cubic), so nothing here
+    allocates numpy arrays. Same operations in the same order
     as the vectorised form, hence the same bits (IEEE sqrt is correctly rounded in both).
 
     Returns:
         ``(sx_star m, limit_reachable)``.
     """
-    unconstrained = speed * math.sqrt(6.0 * sy / a_lim)
+    c = 6.0 if family is None else family.peak_accel
+    unconstrained = speed * math.sqrt(c * sy / a_lim)
     return min(max(unconstrained, sx_min), sx_max), unconstrained <= sx_max * (1.0 + LIMIT_RTOL)

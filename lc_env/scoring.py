@@ -7,8 +7,14 @@ Figures (constant longitudinal speed V_s, paper §II.B)
 ------------------------------------------------------
 - ``duration`` T = S_x / V_s, s (eq. 11).
 - ``peak_lateral_accel`` 6 S_y V_s² / S_x², m/s² (eq. 8), and ``meets_limit`` = peak ≤ a_lim.
-- ``lateral_jerk``: magnitude of the constant interior jerk 12 S_y V_s³ / S_x³, m/s³, and
-  ``endpoint_accel_step``: the a_y step at each end (= peak; see :mod:`lc_env.trajectory`).
+- ``lateral_jerk``: the peak |jerk|, m/s³: for the cubic the magnitude of its constant interior
+  jerk 12 S_y V_s³ / S_x³, with ``endpoint_accel_step`` the a_y step at each end (= peak; see
+  :mod:`lc_env.trajectory`); for the quintic 60 S_y V_s³ / S_x³ at its ends, with no step.
+  ``rms_lateral_jerk``: the RMS jerk over the lane change, m/s³ (the cubic's impulses excluded).
+
+Every function takes ``family="cubic"`` (default, the paper's) or ``"quintic"``
+(:mod:`lc_env.families`): the peak-|a_y| constant 6 becomes 10/√3, in the figures, in S_x* and
+in T_ref below.
 - ``comfort_level`` / :func:`comfort_label`: a class on a five-level verbal scale (below).
 - ``mobility``: T_fastest / T = S_x,min / S_x in (0, 1], the manoeuvre's speed relative to the
   fastest lane change the traffic allows (1 = as fast as the range permits).
@@ -53,6 +59,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from lc_env.constants import DEFAULT_LANE_WIDTH, G
+from lc_env.families import Family
+from lc_env.families import family as _family
 from lc_env.optimum import LIMIT_RTOL, optimal_sx_one, optimal_sx_with_feasibility, within_limit
 from lc_env.trajectory import (
     duration,
@@ -60,6 +68,8 @@ from lc_env.trajectory import (
     interior_jerk_magnitude,
     lane_change_figures_one,
     peak_lateral_accel,
+    peak_lateral_jerk,
+    rms_lateral_jerk,
 )
 from lc_env.validation import as_float_array, require_ordered_range, require_positive
 
@@ -123,7 +133,8 @@ class Scores:
 
     Attributes:
         sx: S_x, m. duration: T, s. peak_lateral_accel: peak |a_y|, m/s².
-        lateral_jerk: |interior jerk|, m/s³. endpoint_accel_step: a_y step at each end, m/s².
+        lateral_jerk: peak |jerk|, m/s³ (the cubic's: interior). endpoint_accel_step: a_y step
+        at each end, m/s² (0 for the quintic). rms_lateral_jerk: RMS jerk, m/s³.
         meets_limit: peak ≤ a_lim (bool). comfort_level: index into :data:`COMFORT_LABELS` (int).
         mobility: S_x,min / S_x in (0, 1]. collision: bool. sx_star: the profile's S_x*, m.
         limit_reachable: S_x* meets the limit (bool). reward: see module notes.
@@ -135,6 +146,7 @@ class Scores:
     peak_lateral_accel: np.ndarray
     lateral_jerk: np.ndarray
     endpoint_accel_step: np.ndarray
+    rms_lateral_jerk: np.ndarray
     meets_limit: np.ndarray
     comfort_level: np.ndarray
     mobility: np.ndarray
@@ -159,10 +171,14 @@ def comfort_label(peak: float) -> str:
     return COMFORT_LABELS[int(comfort_level(peak))]
 
 
-def reference_duration(a_lim: object, lane_width: object = DEFAULT_LANE_WIDTH) -> np.ndarray:
-    """T_ref = sqrt(6 S_y / a_lim), s: duration of the profile's unconstrained optimum."""
+def reference_duration(
+    a_lim: object, lane_width: object = DEFAULT_LANE_WIDTH, *, family: str | Family = "cubic"
+) -> np.ndarray:
+    """T_ref = sqrt(c S_y / a_lim), s (c = 6 cubic, 10/√3 quintic): duration of the profile's
+    unconstrained optimum."""
+    c = _family(family).peak_accel
     return np.sqrt(
-        6.0 * require_positive("lane_width", lane_width) / require_positive("a_lim", a_lim)
+        c * require_positive("lane_width", lane_width) / require_positive("a_lim", a_lim)
     )
 
 
@@ -178,11 +194,14 @@ def reward(
     lane_width: object = DEFAULT_LANE_WIDTH,
     collision: object = False,
     config: RewardConfig | None = None,
+    *,
+    family: str | Family = "cubic",
 ) -> np.ndarray:
     """Reward of lane changes of length ``sx`` (m) at ``speed`` (m/s) for limit ``a_lim`` (m/s²).
 
     All arguments broadcast; ``collision`` is a bool array. See the module notes for the formula.
     """
+    fam = _family(family)
     cfg = config or RewardConfig()
     sx_a = require_positive("sx", sx)
     v = require_positive("speed", speed)
@@ -190,8 +209,8 @@ def reward(
     sy = require_positive("lane_width", lane_width)
     col = np.asarray(collision, dtype=bool)
     T = duration(sx_a, v, sy)
-    peak = peak_lateral_accel(sx_a, v, sy)
-    return _reward(T, peak, reference_duration(a, sy), a, col, cfg)
+    peak = peak_lateral_accel(sx_a, v, sy, family=fam)
+    return _reward(T, peak, reference_duration(a, sy, family=fam), a, col, cfg)
 
 
 def score(
@@ -203,6 +222,8 @@ def score(
     lane_width: object = DEFAULT_LANE_WIDTH,
     collision: object = False,
     config: RewardConfig | None = None,
+    *,
+    family: str | Family = "cubic",
 ) -> Scores:
     """Score lane changes of length ``sx`` in scenarios (speed, sx_min, sx_max).
 
@@ -211,11 +232,13 @@ def score(
             (0 < sx_min < sx_max). a_lim: the profile's limit, m/s² (> 0). lane_width: S_y, m.
         collision: whether each lane change collided (bool).
         config: reward weights.
+        family: ``"cubic"`` or ``"quintic"``.
         All broadcast together (e.g. shape (N,) scenarios against (P, N) policies' choices).
 
     Returns:
         :class:`Scores` with arrays of the broadcast shape.
     """
+    fam = _family(family)
     cfg = config or RewardConfig()
     sx_a = require_positive("sx", sx)
     v = require_positive("speed", speed)
@@ -230,19 +253,31 @@ def score(
     sx_a, v, lo, hi, a, sy, col = (np.broadcast_to(x, shape) for x in (sx_a, v, lo, hi, a, sy, col))
 
     T = duration(sx_a, v, sy)
-    peak = peak_lateral_accel(sx_a, v, sy)
-    t_ref = reference_duration(a, sy)
-    sx_star, reachable = optimal_sx_with_feasibility(v, lo, hi, a, sy)
+    peak = peak_lateral_accel(sx_a, v, sy, family=fam)
+    t_ref = reference_duration(a, sy, family=fam)
+    sx_star, reachable = optimal_sx_with_feasibility(v, lo, hi, a, sy, family=fam)
     r = _reward(T, peak, t_ref, a, col, cfg)
     r_star = _reward(
-        duration(sx_star, v, sy), peak_lateral_accel(sx_star, v, sy), t_ref, a, False, cfg
+        duration(sx_star, v, sy),
+        peak_lateral_accel(sx_star, v, sy, family=fam),
+        t_ref,
+        a,
+        False,
+        cfg,
+    )
+    # The cubic's jerk in interior_jerk_magnitude's operation order (the same bits as before).
+    jerk = (
+        interior_jerk_magnitude(sx_a, v, sy)
+        if fam.name == "cubic"
+        else peak_lateral_jerk(sx_a, v, sy, family=fam)
     )
     return Scores(
         sx=np.array(sx_a, dtype=np.float64),
         duration=T,
         peak_lateral_accel=peak,
-        lateral_jerk=interior_jerk_magnitude(sx_a, v, sy),
-        endpoint_accel_step=endpoint_accel_step(sx_a, v, sy),
+        lateral_jerk=jerk,
+        endpoint_accel_step=endpoint_accel_step(sx_a, v, sy, family=fam),
+        rms_lateral_jerk=rms_lateral_jerk(sx_a, v, sy, family=fam),
         meets_limit=within_limit(peak, a),
         comfort_level=comfort_level(peak),
         mobility=lo / sx_a,
@@ -263,27 +298,33 @@ def score_one(
     lane_width: float = DEFAULT_LANE_WIDTH,
     collision: bool = False,
     config: RewardConfig | None = None,
+    family: Family | None = None,
 ) -> dict[str, float | bool | int]:
     """:func:`score` for one lane change, in plain Python floats (the environment's fast path).
 
     Same formulas as :func:`score` (a test checks they agree); inputs are trusted to be valid
-    (the environment validates them), so nothing here allocates numpy arrays.
+    (the environment validates them, and passes a :class:`Family`, or None for the cubic), so
+    nothing here allocates numpy arrays.
     """
     cfg = config or RewardConfig()
-    T, peak, jerk = lane_change_figures_one(sx, speed, lane_width)
-    t_ref = math.sqrt(6.0 * lane_width / a_lim)
-    sx_star, reachable = optimal_sx_one(speed, sx_min, sx_max, a_lim, lane_width)
+    T, peak, jerk = lane_change_figures_one(sx, speed, lane_width, family)
+    c_a = 6.0 if family is None else family.peak_accel
+    c_rms = 12.0 if family is None else family.rms_jerk
+    t_ref = math.sqrt(c_a * lane_width / a_lim)
+    sx_star, reachable = optimal_sx_one(speed, sx_min, sx_max, a_lim, lane_width, family)
     lam, c = cfg.excess_weight, cfg.collision_penalty
     r = -T / t_ref - lam * max(0.0, math.log(peak / a_lim)) - (c if collision else 0.0)
-    T_star, peak_star, _ = lane_change_figures_one(sx_star, speed, lane_width)
+    T_star, peak_star, _ = lane_change_figures_one(sx_star, speed, lane_width, family)
     r_star = -T_star / t_ref - lam * max(0.0, math.log(peak_star / a_lim))
     level = bisect_left(COMFORT_BOUNDS, peak)  # = comfort_level's searchsorted(side="left")
+    step = peak if family is None or family.end_step else 0.0
     return {
         "sx": sx,
         "duration": T,
         "peak_lateral_accel": peak,
         "lateral_jerk": jerk,
-        "endpoint_accel_step": peak,
+        "endpoint_accel_step": step,
+        "rms_lateral_jerk": c_rms * lane_width * speed**3 / sx**3,
         "meets_limit": peak <= a_lim * _LIMIT_FACTOR,  # within_limit() without the call
         "comfort_level": level,
         "mobility": sx_min / sx,
@@ -304,27 +345,31 @@ def score_trusted(
     lane_width: float,
     config: RewardConfig,
     sx_star: np.ndarray,
+    family: Family | None = None,
 ) -> dict[str, np.ndarray]:
     """:func:`score_one` for (N,) float64 arrays of collision-free lane changes, unvalidated:
     the native vector environment's fast path (it validated its inputs and knows S_x* from the
     reset). The same operations in the same order as :func:`score_one`, so every figure is the
     same bits except the reward and regret, where numpy's ``log`` may differ from ``math.log`` in
     the last bit (a test checks agreement to 1e-12)."""
+    c_a, c_j = (6.0, 12.0) if family is None else (family.peak_accel, family.peak_jerk)
+    c_rms = 12.0 if family is None else family.rms_jerk
     T = sx / speed
-    peak = 6.0 * lane_width * speed * speed / (sx * sx)
-    jerk = 12.0 * lane_width * speed**3 / sx**3
-    t_ref = math.sqrt(6.0 * lane_width / a_lim)
+    peak = c_a * lane_width * speed * speed / (sx * sx)
+    jerk = c_j * lane_width * speed**3 / sx**3
+    t_ref = math.sqrt(c_a * lane_width / a_lim)
     lam = config.excess_weight
     r = -T / t_ref - lam * np.maximum(0.0, np.log(peak / a_lim))
     T_star = sx_star / speed
-    peak_star = 6.0 * lane_width * speed * speed / (sx_star * sx_star)
+    peak_star = c_a * lane_width * speed * speed / (sx_star * sx_star)
     r_star = -T_star / t_ref - lam * np.maximum(0.0, np.log(peak_star / a_lim))
     return {
         "sx": sx,
         "duration": T,
         "peak_lateral_accel": peak,
         "lateral_jerk": jerk,
-        "endpoint_accel_step": peak,
+        "endpoint_accel_step": peak if family is None or family.end_step else np.zeros_like(peak),
+        "rms_lateral_jerk": c_rms * lane_width * speed**3 / sx**3,
         "meets_limit": peak <= a_lim * _LIMIT_FACTOR,
         "comfort_level": np.searchsorted(COMFORT_BOUNDS, peak, side="left"),
         "mobility": sx_min / sx,

@@ -1,4 +1,4 @@
-"""The cubic lane change of paper §II (eqs. 4–11).
+"""The cubic lane change of paper §II (eqs. 4–11), and the jerk-bounded quintic beside it.
 
 A lane change starts aligned with the road at (0, 0) and ends aligned at (S_x, S_y). The lateral
 offset is the cubic of eq. (6),
@@ -9,18 +9,24 @@ and, with a constant longitudinal speed v_x = V_s (the paper's assumption, §II.
 acceleration is a_y(x) = v_x² y''(x) (eq. 7), linear in x with extrema ±6 S_y V_s² / S_x² at the
 two ends (eq. 8).
 
+Every function takes ``family="cubic"`` (the paper's, the default) or ``family="quintic"``,
+y(x) = S_y (10r³ − 15r⁴ + 6r⁵) with r = x / S_x, whose a_y starts and ends at 0 and whose jerk
+is finite; :mod:`lc_env.families` derives both families' constants.
+
 Every function is vectorised: array arguments broadcast against each other with numpy's rules.
 Units are SI: metres, m/s, m/s², m/s³, seconds. Outside the manoeuvre (x < 0 or x > S_x) the
 vehicle is in its lane: y = 0 before, y = S_y after, and every derivative is 0.
 
 Lateral jerk and the end-point steps
 ------------------------------------
-a_y jumps from 0 to ±peak when the manoeuvre starts and ends: the cubic's curvature is not
+For the cubic, a_y jumps from 0 to ±peak when the manoeuvre starts and ends: the cubic's curvature is not
 continuous at its ends, so the true jerk there is a Dirac impulse of weight ±peak |a_y|.
 :func:`lateral_jerk` therefore reports the finite *interior* jerk, −12 S_y v_x³ / S_x³ (constant
 inside the manoeuvre, one-sided at x = 0 and x = S_x, zero outside), and
 :func:`endpoint_accel_step` reports the size of the two steps separately (equal to the peak
 |a_y| under constant speed). Consumers that need a single "jerk" figure should report both.
+The quintic has no steps: its jerk 60 S_y v_x³ (1 − 6r + 6r²) / S_x³ is finite, largest in
+magnitude at the ends, and :func:`endpoint_accel_step` is 0 for it.
 """
 
 from __future__ import annotations
@@ -31,10 +37,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from lc_env.constants import DEFAULT_LANE_WIDTH
+from lc_env.families import FAMILIES, Family
+from lc_env.families import family as _family
 from lc_env.validation import as_float_array, require_positive
 
 __all__ = [
     "DEFAULT_LANE_WIDTH",
+    "FAMILIES",
+    "peak_lateral_jerk",
+    "rms_lateral_jerk",
+    "rms_lateral_accel",
     "coefficients",
     "lateral_offset",
     "lateral_slope",
@@ -54,21 +66,30 @@ __all__ = [
 SpeedProfile = Callable[[np.ndarray], np.ndarray]
 
 
-def coefficients(sx: object, sy: object = DEFAULT_LANE_WIDTH) -> tuple[np.ndarray, ...]:
-    """Polynomial coefficients (γ0, γ1, γ2, γ3) of eq. (5).
+def coefficients(
+    sx: object, sy: object = DEFAULT_LANE_WIDTH, *, family: str | Family = "cubic"
+) -> tuple[np.ndarray, ...]:
+    """Polynomial coefficients (γ0, γ1, …) of y(x) = Σ γ_k x^k.
 
     Args:
         sx: longitudinal length S_x, m (> 0), any shape.
         sy: lateral displacement S_y, m (> 0), broadcastable with ``sx``.
+        family: ``"cubic"`` (eq. 5) or ``"quintic"``.
 
     Returns:
-        Four arrays of the broadcast shape: γ0 = γ1 = 0, γ2 = 3 S_y/S_x² (1/m), γ3 = −2 S_y/S_x³ (1/m²).
+        Arrays of the broadcast shape. Cubic, four: γ0 = γ1 = 0, γ2 = 3 S_y/S_x² (1/m),
+        γ3 = −2 S_y/S_x³ (1/m²). Quintic, six: γ0 = γ1 = γ2 = 0, γ3 = 10 S_y/S_x³,
+        γ4 = −15 S_y/S_x⁴, γ5 = 6 S_y/S_x⁵.
     """
+    fam = _family(family)
     sx_a = require_positive("sx", sx)
     sy_a = require_positive("sy", sy)
     sx_a, sy_a = np.broadcast_arrays(sx_a, sy_a)
     zero = np.zeros_like(sx_a)
-    return zero, zero.copy(), 3.0 * sy_a / sx_a**2, -2.0 * sy_a / sx_a**3
+    if fam.name == "cubic":
+        return zero, zero.copy(), 3.0 * sy_a / sx_a**2, -2.0 * sy_a / sx_a**3
+    return (zero, zero.copy(), zero.copy(), 10.0 * sy_a / sx_a**3, -15.0 * sy_a / sx_a**4,
+            6.0 * sy_a / sx_a**5)  # fmt: skip
 
 
 def _unit(x: object, sx: object, sy: object) -> tuple[np.ndarray, ...]:
@@ -81,45 +102,71 @@ def _unit(x: object, sx: object, sy: object) -> tuple[np.ndarray, ...]:
     return x_a, sx_a, sy_a, np.clip(u, 0.0, 1.0), inside
 
 
-def lateral_offset(x: object, sx: object, sy: object = DEFAULT_LANE_WIDTH) -> np.ndarray:
-    """Lateral offset y(x) of eq. (6), m. ``x`` is the longitudinal position from the start, m.
+def lateral_offset(
+    x: object, sx: object, sy: object = DEFAULT_LANE_WIDTH, *, family: str | Family = "cubic"
+) -> np.ndarray:
+    """Lateral offset y(x) (eq. 6 for the cubic), m. ``x`` is the longitudinal position from
+    the start, m.
 
     ``x < 0`` gives 0 and ``x > sx`` gives ``sy``: the vehicle is in its lane before and after.
     """
+    fam = _family(family)
     _, _, sy_a, u, _ = _unit(x, sx, sy)
-    return sy_a * u**2 * (3.0 - 2.0 * u)
+    return sy_a * fam.shape(u, 0)
 
 
-def lateral_slope(x: object, sx: object, sy: object = DEFAULT_LANE_WIDTH) -> np.ndarray:
+def lateral_slope(
+    x: object, sx: object, sy: object = DEFAULT_LANE_WIDTH, *, family: str | Family = "cubic"
+) -> np.ndarray:
     """First derivative dy/dx (dimensionless, the tangent of the heading). Zero outside [0, S_x]."""
+    fam = _family(family)
     _, sx_a, sy_a, u, inside = _unit(x, sx, sy)
-    return np.where(inside, 6.0 * sy_a / sx_a * u * (1.0 - u), 0.0)
+    return np.where(inside, sy_a / sx_a * fam.shape(u, 1), 0.0)
 
 
-def lateral_curvature(x: object, sx: object, sy: object = DEFAULT_LANE_WIDTH) -> np.ndarray:
-    """Second derivative d²y/dx², 1/m. Zero outside [0, S_x]; one-sided at the ends."""
+def lateral_curvature(
+    x: object, sx: object, sy: object = DEFAULT_LANE_WIDTH, *, family: str | Family = "cubic"
+) -> np.ndarray:
+    """Second derivative d²y/dx², 1/m. Zero outside [0, S_x]; one-sided at the ends (the
+    quintic's is 0 there)."""
+    fam = _family(family)
     _, sx_a, sy_a, u, inside = _unit(x, sx, sy)
-    return np.where(inside, 6.0 * sy_a / sx_a**2 * (1.0 - 2.0 * u), 0.0)
+    return np.where(inside, sy_a / sx_a**2 * fam.shape(u, 2), 0.0)
 
 
 def lateral_accel(
-    x: object, sx: object, speed: object, sy: object = DEFAULT_LANE_WIDTH
+    x: object,
+    sx: object,
+    speed: object,
+    sy: object = DEFAULT_LANE_WIDTH,
+    *,
+    family: str | Family = "cubic",
 ) -> np.ndarray:
     """Lateral acceleration a_y(x) = v_x² d²y/dx² of eq. (7), m/s², at constant ``speed`` (m/s)."""
     v = require_positive("speed", speed)
-    return v**2 * lateral_curvature(x, sx, sy)
+    return v**2 * lateral_curvature(x, sx, sy, family=family)
 
 
 def lateral_jerk(
-    x: object, sx: object, speed: object, sy: object = DEFAULT_LANE_WIDTH
+    x: object,
+    sx: object,
+    speed: object,
+    sy: object = DEFAULT_LANE_WIDTH,
+    *,
+    family: str | Family = "cubic",
 ) -> np.ndarray:
-    """Interior lateral jerk v_x³ d³y/dx³ = −12 S_y v_x³ / S_x³, m/s³, at constant ``speed``.
+    """Lateral jerk v_x³ d³y/dx³, m/s³, at constant ``speed``; zero outside [0, S_x].
 
-    Constant on [0, S_x] (one-sided values at the ends) and zero outside. The steps of a_y at the
-    two ends are impulses, not finite jerk; see :func:`endpoint_accel_step` and the module notes.
+    Cubic: the interior jerk −12 S_y v_x³ / S_x³, constant (one-sided at the ends); the steps of
+    a_y at the two ends are impulses, not finite jerk (:func:`endpoint_accel_step`, module notes).
+    Quintic: 60 S_y v_x³ (1 − 6r + 6r²) / S_x³, finite everywhere.
     """
-    _, sx_a, sy_a, _, inside = _unit(x, sx, sy)
-    return np.where(inside, -interior_jerk_magnitude(sx_a, speed, sy_a), 0.0)
+    fam = _family(family)
+    _, sx_a, sy_a, u, inside = _unit(x, sx, sy)
+    if fam.name == "cubic":  # the constant, in interior_jerk_magnitude's operation order
+        return np.where(inside, -interior_jerk_magnitude(sx_a, speed, sy_a), 0.0)
+    v = require_positive("speed", speed)
+    return np.where(inside, v**3 * sy_a / sx_a**3 * fam.shape(u, 3), 0.0)
 
 
 def interior_jerk_magnitude(
@@ -136,17 +183,61 @@ def interior_jerk_magnitude(
     return 12.0 * sy_a * v**3 / sx_a**3
 
 
-def peak_lateral_accel(
-    sx: object, speed: object, sy: object = DEFAULT_LANE_WIDTH, speed_end: object = None
+def peak_lateral_jerk(
+    sx: object, speed: object, sy: object = DEFAULT_LANE_WIDTH, *, family: str | Family = "cubic"
 ) -> np.ndarray:
-    """Peak |a_y| of eq. (8): 6 S_y max(V_s², V_f²) / S_x², m/s².
+    """Peak |lateral jerk|, m/s³, at constant ``speed``: 60 S_y V³ / S_x³ for the quintic (at its
+    ends), the interior 12 S_y V³ / S_x³ for the cubic (whose ends are impulses)."""
+    fam = _family(family)
+    sx_a = require_positive("sx", sx)
+    v = require_positive("speed", speed)
+    sy_a = require_positive("sy", sy)
+    return fam.peak_jerk * sy_a * v**3 / sx_a**3
+
+
+def rms_lateral_jerk(
+    sx: object, speed: object, sy: object = DEFAULT_LANE_WIDTH, *, family: str | Family = "cubic"
+) -> np.ndarray:
+    """RMS lateral jerk over the lane change (in time, at constant ``speed``), m/s³: 12√5 S_y V³
+    / S_x³ for the quintic, 12 S_y V³ / S_x³ inside the cubic (impulses excluded)."""
+    fam = _family(family)
+    sx_a = require_positive("sx", sx)
+    v = require_positive("speed", speed)
+    sy_a = require_positive("sy", sy)
+    return fam.rms_jerk * sy_a * v**3 / sx_a**3
+
+
+def rms_lateral_accel(
+    sx: object, speed: object, sy: object = DEFAULT_LANE_WIDTH, *, family: str | Family = "cubic"
+) -> np.ndarray:
+    """RMS a_y over the lane change (in time, at constant ``speed``), m/s²: 2√3 S_y V² / S_x²
+    for the cubic, √(120/7) S_y V² / S_x² for the quintic."""
+    fam = _family(family)
+    sx_a = require_positive("sx", sx)
+    v = require_positive("speed", speed)
+    sy_a = require_positive("sy", sy)
+    return fam.rms_accel * sy_a * v**2 / sx_a**2
+
+
+def peak_lateral_accel(
+    sx: object,
+    speed: object,
+    sy: object = DEFAULT_LANE_WIDTH,
+    speed_end: object = None,
+    *,
+    family: str | Family = "cubic",
+) -> np.ndarray:
+    """Peak |a_y| of eq. (8): c S_y max(V_s², V_f²) / S_x², m/s², with c = 6 for the cubic and
+    10/√3 for the quintic.
 
     Args:
         sx: longitudinal length S_x, m (> 0).
         speed: speed at the start V_s, m/s (> 0).
         sy: lateral displacement S_y, m (> 0).
         speed_end: speed at the end V_f, m/s; defaults to V_s (paper §III.A).
+        family: ``"cubic"`` or ``"quintic"``.
     """
+    fam = _family(family)
     sx_a = require_positive("sx", sx)
     v = require_positive("speed", speed)
     sy_a = require_positive("sy", sy)
@@ -155,38 +246,51 @@ def peak_lateral_accel(
         if speed_end is None
         else np.maximum(v**2, require_positive("speed_end", speed_end) ** 2)
     )
-    return 6.0 * sy_a * v2 / sx_a**2
+    return fam.peak_accel * sy_a * v2 / sx_a**2
 
 
-def endpoint_accel_step(sx: object, speed: object, sy: object = DEFAULT_LANE_WIDTH) -> np.ndarray:
-    """Size of the a_y step at each end of the manoeuvre, m/s² (equal to the peak |a_y|)."""
-    return peak_lateral_accel(sx, speed, sy)
+def endpoint_accel_step(
+    sx: object, speed: object, sy: object = DEFAULT_LANE_WIDTH, *, family: str | Family = "cubic"
+) -> np.ndarray:
+    """Size of the a_y step at each end of the manoeuvre, m/s²: the peak |a_y| for the cubic,
+    0 for the quintic (whose a_y starts and ends at 0)."""
+    fam = _family(family)
+    peak = peak_lateral_accel(sx, speed, sy, family=fam)
+    return peak if fam.end_step else np.zeros_like(peak)
 
 
-def sx_for_peak_accel(speed: object, a_lim: object, sy: object = DEFAULT_LANE_WIDTH) -> np.ndarray:
-    """The S_x at which eq. (8) equals ``a_lim``: sqrt(6 S_y V_s² / a_lim), m.
+def sx_for_peak_accel(
+    speed: object, a_lim: object, sy: object = DEFAULT_LANE_WIDTH, *, family: str | Family = "cubic"
+) -> np.ndarray:
+    """The S_x at which the peak |a_y| equals ``a_lim``: sqrt(c S_y V_s² / a_lim), m (c = 6 for
+    the cubic, eq. 8; 10/√3 for the quintic).
 
     Any shorter lane change exceeds ``a_lim``; any longer one stays below it.
     """
+    fam = _family(family)
     v = require_positive("speed", speed)
     a = require_positive("a_lim", a_lim)
     sy_a = require_positive("sy", sy)
-    return v * np.sqrt(6.0 * sy_a / a)
+    return v * np.sqrt(fam.peak_accel * sy_a / a)
 
 
-def lane_change_figures_one(sx: float, speed: float, sy: float) -> tuple[float, float, float]:
-    """(duration s, peak |a_y| m/s², |interior jerk| m/s³) of one constant-speed lane change.
+def lane_change_figures_one(
+    sx: float, speed: float, sy: float, family: Family | None = None
+) -> tuple[float, float, float]:
+    """(duration s, peak |a_y| m/s², peak |jerk| m/s³) of one constant-speed lane change.
 
     The scalar fast path of :func:`duration`, :func:`peak_lateral_accel` and
-    :func:`interior_jerk_magnitude` for the environment's per-episode scoring: plain Python
-    floats, inputs trusted to be valid (the caller validated them), no numpy allocation. Same
-    formulas; the peak multiplies in another order, so it may differ from the vectorised value
-    in the last bit (a test checks agreement to a few ulps).
+    :func:`peak_lateral_jerk` for the environment's per-episode scoring: plain Python floats,
+    inputs trusted to be valid (the caller validated them, and passes a :class:`Family` or None
+    for the cubic), no numpy allocation. Same formulas; the peak multiplies in another order, so
+    it may differ from the vectorised value in the last bit (a test checks agreement to a few
+    ulps).
     """
+    c_a, c_j = (6.0, 12.0) if family is None else (family.peak_accel, family.peak_jerk)
     return (
         sx / speed,
-        6.0 * sy * speed * speed / (sx * sx),
-        12.0 * sy * speed**3 / sx**3,
+        c_a * sy * speed * speed / (sx * sx),
+        c_j * sy * speed**3 / sx**3,
     )
 
 
@@ -203,6 +307,7 @@ def duration(
     *,
     longitudinal_speed: SpeedProfile | None = None,
     n_nodes: int = 64,
+    family: str | Family = "cubic",
 ) -> np.ndarray:
     """Lane-change duration T = t(S_x) of eqs. (10)–(11), s.
 
@@ -219,10 +324,12 @@ def duration(
             ``broadcast(sx, speed, sy).shape + (n_nodes,)`` in metres and must return positive
             speeds of a broadcastable shape.
         n_nodes: quadrature nodes for the profile case.
+        family: ``"cubic"`` or ``"quintic"`` (matters only with a speed profile).
 
     Returns:
         Duration in seconds, of the broadcast shape of the arguments.
     """
+    fam = _family(family)
     sx_a = require_positive("sx", sx)
     v = require_positive("speed", speed)
     sy_a = require_positive("sy", sy)
@@ -235,7 +342,7 @@ def duration(
     sx_b, _, sy_b = np.broadcast_arrays(sx_a, v, sy_a)
     u, w = _gauss_legendre(n_nodes)
     x = sx_b[..., None] * u
-    slope = 6.0 * sy_b[..., None] / sx_b[..., None] * u * (1.0 - u)
+    slope = sy_b[..., None] / sx_b[..., None] * fam.shape(u, 1)
     vx = as_float_array("longitudinal_speed(x)", longitudinal_speed(x))
     if (vx <= 0).any():
         raise ValueError("longitudinal_speed(x) must be > 0 m/s along the whole manoeuvre")
@@ -253,7 +360,8 @@ class Trajectory:
         x, y: longitudinal and lateral position from the start, m.
         vx, vy: longitudinal and lateral speed, m/s.
         ax, ay: longitudinal and lateral acceleration, m/s² (ax = 0 at constant speed).
-        jerk: interior lateral jerk, m/s³ (see the module notes on the end-point steps).
+        jerk: lateral jerk, m/s³ (the cubic's interior jerk: see the module notes on its
+            end-point steps).
     """
 
     t: np.ndarray
@@ -278,6 +386,7 @@ def sample_trajectory(
     *,
     dt: float | None = None,
     n: int = 201,
+    family: str | Family = "cubic",
 ) -> Trajectory:
     """Sample one constant-speed lane change in time, from t = 0 to T = S_x / V_s inclusive.
 
@@ -287,7 +396,9 @@ def sample_trajectory(
         sy: lateral displacement S_y, m (> 0); negative lane changes are obtained by negating y.
         dt: time step, s. If given, samples are 0, dt, 2 dt, … and T is appended; overrides ``n``.
         n: number of evenly spaced samples when ``dt`` is None (>= 2).
+        family: ``"cubic"`` or ``"quintic"``.
     """
+    fam = _family(family)
     sx_f = float(require_positive("sx", sx))
     v = float(require_positive("speed", speed))
     sy_f = float(require_positive("sy", sy))
@@ -304,10 +415,10 @@ def sample_trajectory(
     return Trajectory(
         t=t,
         x=x,
-        y=lateral_offset(x, sx_f, sy_f),
+        y=lateral_offset(x, sx_f, sy_f, family=fam),
         vx=np.full_like(t, v),
-        vy=v * lateral_slope(x, sx_f, sy_f),
+        vy=v * lateral_slope(x, sx_f, sy_f, family=fam),
         ax=np.zeros_like(t),
-        ay=lateral_accel(x, sx_f, v, sy_f),
-        jerk=lateral_jerk(x, sx_f, v, sy_f),
+        ay=lateral_accel(x, sx_f, v, sy_f, family=fam),
+        jerk=lateral_jerk(x, sx_f, v, sy_f, family=fam),
     )

@@ -155,7 +155,8 @@ def test_ray_tasks_give_identical_outputs(tmp_path, ray_instance):
 def test_a_dead_ray_task_names_its_shard(tmp_path, ray_instance):
     # The instance's tasks know the test's pid (the fixture's runtime_env), so they die.
     with pytest.raises(ShardError, match=r"shard \d+ \(episodes .*\) failed: its worker process"):
-        _study(tmp_path / "dead", ray="", policies=("tests.study_helpers:DiesOutsideTheDriver",))
+        _study(tmp_path / "dead", ray="", episodes=8,
+               policies=("tests.study_helpers:DiesOutsideTheDriver",))  # fmt: skip
     assert list(tmp_path.iterdir()) == []
 
 

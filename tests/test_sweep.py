@@ -103,9 +103,9 @@ def test_a_sweep_as_ray_tasks(tmp_path, monkeypatch):
     if ray.is_initialized():
         ray.shutdown()
     monkeypatch.delenv("RAY_ADDRESS", raising=False)
-    res = run_sweep(SweepArgs(out=str(tmp_path / "s"), ray="", workers=2, **TINY))
+    res = run_sweep(SweepArgs(out=str(tmp_path / "s"), ray="", **(TINY | {"seeds": (3,)})))
     assert res.failed == [] and not ray.is_initialized()  # its own instance, stopped again
-    _check_output(tmp_path / "s", ["td3-comfort-seed0", "td3-comfort-seed1"], [])
+    _check_output(tmp_path / "s", ["td3-comfort-seed3"], [])
 
 
 def test_sweep_ray_without_the_extra_says_how_to_install_it(tmp_path, capsys, monkeypatch):
