@@ -18,6 +18,8 @@ from lc_env.constants import (
     SAFETY_CHECKS,
     TRAFFIC_SOURCES,
 )
+from lc_env.families import CUBIC
+from lc_env.families import family as _family
 from lc_env.gap_acceptance import (
     GapAcceptanceConfig,
     SurroundingVehicles,
@@ -117,7 +119,8 @@ class LaneChangeEnv(gym.Env):
 
     ## Rewards
 
-    r = −T/T_ref − λ·max(0, ln(peak |a_y| / a_lim)) − c·collision with T_ref = sqrt(6 S_y / a_lim),
+    r = −T/T_ref − λ·max(0, ln(peak |a_y| / a_lim)) − c·collision with T_ref = sqrt(6 S_y / a_lim)
+    (10/√3 in place of 6 for ``family="quintic"``),
     λ = 2, c = 50 (:mod:`lc_env.scoring`, ``reward_config``). It is maximised exactly by the
     profile's oracle S_x* = clip(V_s T_ref, S_x,min, S_x,max) in every collision-free scenario
     (returned as ``info["sx_star"]``; ``info["regret"]`` = r(S_x*) − r ≥ 0). The reward is a
@@ -146,9 +149,11 @@ class LaneChangeEnv(gym.Env):
 
     ## Info
 
-    After ``reset``: ``source``, ``resamples``, ``sx_star``, ``limit_reachable``, ``a_lim``.
-    After ``step``, also: ``action`` (clipped), ``sx``, ``duration`` (s), ``peak_lateral_accel``
-    (m/s²), ``lateral_jerk`` (|interior jerk|, m/s³), ``endpoint_accel_step`` (m/s²),
+    After ``reset``: ``source``, ``resamples``, ``sx_star``, ``limit_reachable``, ``a_lim``,
+    ``family``. After ``step``, also: ``action`` (clipped), ``sx``, ``duration`` (s),
+    ``peak_lateral_accel`` (m/s²), ``lateral_jerk`` (peak |jerk|, m/s³: the cubic's interior
+    jerk), ``endpoint_accel_step`` (m/s², the cubic's a_y step at each end; 0 for the quintic),
+    ``rms_lateral_jerk`` (m/s³),
     ``meets_limit``, ``comfort`` (verbal class) and ``comfort_level`` (0–4), ``mobility``
     (S_x,min / S_x), ``collision``, ``min_gap`` (m, smallest bumper-to-bumper gap to a laterally
     overlapping vehicle; inf if none), ``min_ttc`` (s; inf if never closing), ``safety_check``
@@ -184,6 +189,11 @@ class LaneChangeEnv(gym.Env):
       ``render``: the decision, then with ``safety_check="simulate"`` one frame per step of the
       closed loop (an animation of the executed lane change), else the outcome.
     - ``observation``: ``"si"`` (default) | ``"scaled"`` (above).
+    - ``family``: ``"cubic"`` (default, the paper's eq. 6) | ``"quintic"`` (zero a_y at both ends,
+      finite jerk; :mod:`lc_env.families`). It shapes the lane change that is scored, checked
+      for collisions and drawn; the scenarios themselves (and their feasible ranges, which the
+      gap-acceptance model derives for the cubic) are the same for both families, seed by seed,
+      so the two can be compared on identical scenarios.
     - ``reward_config``: :class:`lc_env.scoring.RewardConfig`.
     - ``gap_acceptance``: :class:`lc_env.gap_acceptance.GapAcceptanceConfig` (highway).
     - ``highway_config``: :class:`lc_env.scenarios.highway.HighwayConfig` (highway).
@@ -224,6 +234,7 @@ class LaneChangeEnv(gym.Env):
         gap_acceptance: GapAcceptanceConfig | Mapping[str, Any] | None = None,
         highway_config: Any = None,
         observation: str = "si",
+        family: str = "cubic",
     ) -> None:
         super().__init__()
         self.traffic = require_choice("traffic", traffic, TRAFFIC_SOURCES)
@@ -237,6 +248,9 @@ class LaneChangeEnv(gym.Env):
         self.reward_config = as_config("reward_config", reward_config, RewardConfig)
         self.gap_acceptance = as_config("gap_acceptance", gap_acceptance, GapAcceptanceConfig)
         self.observation = require_choice("observation", observation, OBSERVATIONS)
+        self.family = _family(family)
+        # The scalar fast paths take None for the cubic: the paper's formulas, bit for bit.
+        self._fam_one = None if self.family is CUBIC else self.family
 
         self._sampler = None
         if self.traffic == "highway":
@@ -286,7 +300,7 @@ class LaneChangeEnv(gym.Env):
         self._done = False
         self._last = None
         sx_star, reachable = optimal_sx_one(
-            sc.speed, sc.sx_min, sc.sx_max, self.a_lim, self.lane_width
+            sc.speed, sc.sx_min, sc.sx_max, self.a_lim, self.lane_width, self._fam_one
         )
         info = {
             "source": sc.source,
@@ -294,6 +308,7 @@ class LaneChangeEnv(gym.Env):
             "sx_star": sx_star,
             "limit_reachable": reachable,
             "a_lim": self.a_lim,
+            "family": self.family.name,
             "speed": sc.speed,
             "crashed": False,
         }
@@ -396,10 +411,12 @@ class LaneChangeEnv(gym.Env):
             self.lane_width,
             safety["collision"],
             self.reward_config,
+            self._fam_one,
         )
         info = {
             "source": sc.source,
             "resamples": sc.resamples,
+            "family": self.family.name,
             **s,
             "comfort": COMFORT_LABELS[s["comfort_level"]],
             **safety,
@@ -424,12 +441,20 @@ class LaneChangeEnv(gym.Env):
                 self._frames.append(self._frame({"sx": sx, "collision": crashed}, t))
 
             out = simulate_lane_change(
-                sc, sx, self.gap_acceptance, on_step=record if record_frames else None
+                sc,
+                sx,
+                self.gap_acceptance,
+                on_step=record if record_frames else None,
+                family=self.family,
             )
             return {**out, "safety_check": "simulate"}
         sy = sc.direction * sc.lane_width
-        gap, ttc = clearance_along(sx, sc.speed, sc.vehicles, sy, self.gap_acceptance)
-        collision = predicted_collision(sx, sc.speed, sc.vehicles, sy, self.gap_acceptance)
+        gap, ttc = clearance_along(
+            sx, sc.speed, sc.vehicles, sy, self.gap_acceptance, family=self.family
+        )
+        collision = predicted_collision(
+            sx, sc.speed, sc.vehicles, sy, self.gap_acceptance, family=self.family
+        )
         return {"collision": collision, "min_gap": gap, "min_ttc": ttc, "safety_check": "predict"}
 
     # ---------------------------------------------------------------- rendering

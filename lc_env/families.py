@@ -38,7 +38,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-__all__ = ["FAMILIES", "Family", "family"]
+__all__ = ["CUBIC", "FAMILIES", "QUINTIC", "Family", "family"]
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,8 @@ changes, so both derive the range the same way.
 Model
 -----
 The ego starts at the origin at speed V (constant) and changes lane along the cubic of eq. (6):
-x_e(t) = V t, y_e(t) = S_y h(V t / S_x) with h(u) = 3u² − 2u³, for 0 ≤ t ≤ T = S_x / V; after
+x_e(t) = V t, y_e(t) = S_y h(V t / S_x) with h(u) = 3u² − 2u³, for 0 ≤ t ≤ T = S_x / V (or, with
+``family="quintic"``, h(u) = 10u³ − 15u⁴ + 6u⁵, :mod:`lc_env.families`); after
 that it keeps to the target lane (y_e = S_y) for ``post_horizon`` seconds. Each surrounding
 vehicle j is predicted at constant speed: x_j(t) = x_j + v_j t, y_j fixed.
 
@@ -32,6 +33,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from lc_env.constants import SX_BOUNDS
+from lc_env.families import Family
+from lc_env.families import family as _family
 from lc_env.validation import as_float_array, require_positive
 
 __all__ = [
@@ -150,16 +153,26 @@ class FeasibleRange:
     mask: np.ndarray
 
 
-def inverse_progress(c: np.ndarray) -> np.ndarray:
-    """Solve h(u) = 3u² − 2u³ = c for u in [0, 1] (c clipped to [0, 1]); closed form.
+def inverse_progress(c: np.ndarray, family: str | Family = "cubic") -> np.ndarray:
+    """Solve h(u) = c for u in [0, 1] (c clipped to [0, 1]).
 
-    With u = 1/2 + sin φ, h(u) = 1/2 + sin(3φ)/2, so u = 1/2 + sin(arcsin(2c − 1)/3).
+    Cubic, h(u) = 3u² − 2u³, in closed form: with u = 1/2 + sin φ, h(u) = 1/2 + sin(3φ)/2, so
+    u = 1/2 + sin(arcsin(2c − 1)/3). Quintic (increasing on [0, 1], no closed form): bisection to
+    the last bit (53 halvings of [0, 1]).
     """
     c = np.clip(c, 0.0, 1.0)
-    return 0.5 + np.sin(np.arcsin(2.0 * c - 1.0) / 3.0)
+    fam = _family(family)
+    if fam.name == "cubic":
+        return 0.5 + np.sin(np.arcsin(2.0 * c - 1.0) / 3.0)
+    lo, hi = np.zeros_like(c), np.ones_like(c)
+    for _ in range(53):
+        mid = 0.5 * (lo + hi)
+        below = fam.shape(mid) < c
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    return 0.5 * (lo + hi)
 
 
-def _conflict_flags(sx, speed, others, sy, cfg):
+def _conflict_flags(sx, speed, others, sy, cfg, family="cubic"):
     """Bool (K, J): candidate k conflicts with vehicle j. ``sx`` has shape (K,)."""
     sx = np.asarray(sx, dtype=np.float64)[:, None]
     direction = 1.0 if sy > 0 else -1.0
@@ -170,11 +183,11 @@ def _conflict_flags(sx, speed, others, sy, cfg):
     lo_c = (y - half) / abs_sy
     hi_c = (y + half) / abs_sy
     overlaps = (hi_c > 0.0) & (lo_c < 1.0)
-    u_in = np.where(lo_c <= 0.0, 0.0, inverse_progress(lo_c))
+    u_in = np.where(lo_c <= 0.0, 0.0, inverse_progress(lo_c, family))
     T = sx / speed
     t_in = u_in * T
     # Still overlapping at the end of the manoeuvre -> overlap continues through post_horizon.
-    t_out = np.where(hi_c >= 1.0, T + cfg.post_horizon, inverse_progress(hi_c) * T)
+    t_out = np.where(hi_c >= 1.0, T + cfg.post_horizon, inverse_progress(hi_c, family) * T)
     # Longitudinal violation: d(t) = d0 + (v_j - V) t in (-R_behind, R_ahead).
     half_len = 0.5 * (cfg.ego_length + others.length[None, :])
     r_ahead = half_len + cfg.min_gap + cfg.time_headway * speed
@@ -201,6 +214,8 @@ def candidate_feasibility(
     sy: float,
     candidates: np.ndarray,
     config: GapAcceptanceConfig | None = None,
+    *,
+    family: str | Family = "cubic",
 ) -> np.ndarray:
     """Per-candidate feasibility (bool, shape (K,)) of lane changes of length ``candidates`` (m).
 
@@ -210,7 +225,9 @@ def candidate_feasibility(
         sy: signed lateral displacement of the lane change, m (non-zero).
         candidates: S_x values to check, m (> 0), shape (K,).
         config: model parameters.
+        family: the lane change's shape, ``"cubic"`` or ``"quintic"``.
     """
+    fam = _family(family)
     cfg = config or GapAcceptanceConfig()
     v = float(require_positive("speed", speed))
     sy_f = float(as_float_array("sy", sy))
@@ -219,7 +236,7 @@ def candidate_feasibility(
     cand = np.atleast_1d(require_positive("candidates", candidates))
     if len(others) == 0:
         return np.ones(cand.shape, dtype=bool)
-    return ~_conflict_flags(cand, v, others, sy_f, cfg).any(axis=1)
+    return ~_conflict_flags(cand, v, others, sy_f, cfg, fam).any(axis=1)
 
 
 def feasible_range(
@@ -261,6 +278,8 @@ def clearance_along(
     sy: float,
     config: GapAcceptanceConfig | None = None,
     dt: float = 0.05,
+    *,
+    family: str | Family = "cubic",
 ) -> tuple[float, float]:
     """Smallest bumper-to-bumper gap (m) and time-to-collision (s) to laterally overlapping
     vehicles along the constant-speed prediction of a lane change of length ``sx``.
@@ -281,7 +300,8 @@ def clearance_along(
         T + cfg.post_horizon,
     )
     u = np.clip(v * t / sx_f, 0.0, 1.0)
-    y_e = sy_f * u**2 * (3.0 - 2.0 * u)
+    fam = _family(family)
+    y_e = sy_f * u**2 * (3.0 - 2.0 * u) if fam.name == "cubic" else sy_f * fam.shape(u)
     half_w = 0.5 * (cfg.ego_width + others.width) + cfg.lateral_margin
     overlap = np.abs(y_e[:, None] - others.y[None, :]) < half_w[None, :]
     d = others.x[None, :] + (others.speed[None, :] - v) * t[:, None]
@@ -299,12 +319,17 @@ def predicted_collision(
     others: SurroundingVehicles,
     sy: float,
     config: GapAcceptanceConfig | None = None,
+    *,
+    family: str | Family = "cubic",
 ) -> bool:
-    """Whether the ego's footprint overlaps a vehicle's along the constant-speed prediction.
+    """Whether the ego's footprint overlaps a vehicle's along the constant-speed prediction
+    of a lane change of ``family``.
 
     The exact (closed-form) conflict test of :func:`candidate_feasibility` with no margins:
     zero standstill gap, zero headway and zero lateral margin, over [0, T + post_horizon].
     """
     cfg = config or GapAcceptanceConfig()
     bare = replace(cfg, min_gap=0.0, time_headway=0.0, lateral_margin=0.0)
-    return not bool(candidate_feasibility(speed, others, sy, np.array([sx]), bare)[0])
+    return not bool(
+        candidate_feasibility(speed, others, sy, np.array([sx]), bare, family=family)[0]
+    )

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from lc_env.constants import mps_to_kmh
+from lc_env.families import CUBIC, Family
 from lc_env.optimum import within_limit
 from lc_env.trajectory import lane_change_figures_one, lateral_accel, lateral_offset
 
@@ -45,20 +46,28 @@ def make_renderer(env: Any, scenario: Any, current: Any = None):
     ``current`` is reused when it is already the right kind."""
     mode = "human" if env.render_mode == "human" else "rgb_array"
     cls = HighwayRenderer if getattr(scenario, "scene", None) is not None else PlotRenderer
-    if isinstance(current, cls):
+    family = getattr(env, "family", CUBIC)
+    if isinstance(current, cls) and current.family is family:
         return current
     if current is not None:
         current.close()
-    return cls(mode, env.a_lim)
+    return cls(mode, env.a_lim, family=family)
 
 
 class PlotRenderer:
     """y(x) and a_y(x) of the planned lane change; the feasible range is shaded."""
 
-    def __init__(self, mode: str, a_lim: float, size_px: tuple[int, int] = (640, 420)) -> None:
+    def __init__(
+        self,
+        mode: str,
+        a_lim: float,
+        size_px: tuple[int, int] = (640, 420),
+        family: Family = CUBIC,
+    ) -> None:
         self.mode = mode
         self.a_lim = a_lim
         self.size_px = size_px
+        self.family = family
         self._fig = None
 
     def _figure(self):
@@ -88,8 +97,10 @@ class PlotRenderer:
         if last is not None:
             sx = last["sx"]
             x = np.linspace(0.0, max(hi, sx) * 1.05, 300)
-            ax_y.plot(x, lateral_offset(x, sx, sy), color="tab:blue", label=f"S_x = {sx:.1f} m")
-            ax_a.plot(x, lateral_accel(x, sx, v, sy), color="tab:blue")
+            fam = self.family
+            ax_y.plot(x, lateral_offset(x, sx, sy, family=fam), color="tab:blue",
+                      label=f"S_x = {sx:.1f} m ({fam.name})")  # fmt: skip
+            ax_a.plot(x, lateral_accel(x, sx, v, sy, family=fam), color="tab:blue")
             title += f"; chose S_x = {sx:.1f} m"
         ax_a.axhline(self.a_lim, color="tab:red", ls="--", lw=1, label="limit")
         ax_a.axhline(-self.a_lim, color="tab:red", ls="--", lw=1)
@@ -187,11 +198,12 @@ class HighwayRenderer:
     OTHER_COLOR = (100, 200, 255)
     CRASH_COLOR = (255, 100, 100)
 
-    def __init__(self, mode: str, a_lim: float) -> None:
+    def __init__(self, mode: str, a_lim: float, family: Family = CUBIC) -> None:
         import pygame
 
         self.mode = mode
         self.a_lim = float(a_lim)
+        self.family = family
         self.size_px = self.SIZE
         self._screen = None
         del pygame  # imported to fail early if missing; not kept (a module cannot be pickled)
@@ -215,12 +227,15 @@ class HighwayRenderer:
         )
 
     @staticmethod
-    def path_points(scenario, sx: float, n: int = 80, tail_m: float = 30.0) -> np.ndarray:
-        """The planned path in road coordinates, shape (n + 1, 2) [x m, y m]: the cubic from the
-        ego's lane centre at the decision to the target lane's, then ``tail_m`` straight on."""
+    def path_points(
+        scenario, sx: float, n: int = 80, tail_m: float = 30.0, family: Family = CUBIC
+    ) -> np.ndarray:
+        """The planned path in road coordinates, shape (n + 1, 2) [x m, y m]: the cubic (or
+        ``family``'s curve) from the ego's lane centre at the decision to the target lane's,
+        then ``tail_m`` straight on."""
         x0, y0 = scenario.scene.start_position
         x = np.linspace(0.0, sx, n)
-        y = scenario.direction * lateral_offset(x, sx, scenario.lane_width)
+        y = scenario.direction * lateral_offset(x, sx, scenario.lane_width, family=family)
         pts = np.column_stack([x0 + x, y0 + y])
         return np.vstack([pts, [x0 + sx + tail_m, y0 + y[-1]]])
 
@@ -282,7 +297,9 @@ class HighwayRenderer:
         if sx is None:
             parts = [("decision: choose S_x in the feasible range", white)]
         else:
-            duration, peak, _ = lane_change_figures_one(sx, scenario.speed, scenario.lane_width)
+            duration, peak, _ = lane_change_figures_one(
+                sx, scenario.speed, scenario.lane_width, self.family
+            )
             met = bool(within_limit(peak, self.a_lim))
             parts = [
                 (f"S_x {sx:.1f} m   T {duration:.2f} s   ", white),
@@ -341,7 +358,9 @@ class HighwayRenderer:
         for c in (c_lo, c_hi):
             pygame.draw.line(surface, self.RANGE_COLOR, (c, r_top), (c, r_bot), 3)
         if sx is not None:
-            pts = [geo.pixel(px, py) for px, py in self.path_points(scenario, sx)]
+            pts = [
+                geo.pixel(px, py) for px, py in self.path_points(scenario, sx, family=self.family)
+            ]
             pygame.draw.lines(surface, self.PATH_COLOR, False, pts, 2)
         for v in scene.road.vehicles:
             corners = _rectangle(v.position, v.heading, v.LENGTH, v.WIDTH)
@@ -378,7 +397,8 @@ class HighwayRenderer:
             b = world.pos2pix(x0 + end, y_target + half)
             pygame.draw.line(world, self.RANGE_COLOR, a, b, 3)
         if sx is not None:
-            pts = [world.pos2pix(px, py) for px, py in self.path_points(scenario, sx)]
+            path = self.path_points(scenario, sx, family=self.family)
+            pts = [world.pos2pix(px, py) for px, py in path]
             pygame.draw.lines(world, self.PATH_COLOR, False, pts, 2)
         ego = scene.ego
         # highway-env colours a vehicle by its ``color`` first; show the ego's crash in red.

@@ -29,6 +29,8 @@ from gymnasium.vector.utils import batch_space
 from lc_env.actions import ACTION_HIGH, ACTION_LOW
 from lc_env.constants import DEFAULT_LANE_WIDTH, SAFETY_CHECKS, SPEED_RANGE, SX_BOUNDS
 from lc_env.env import jsonable_spec
+from lc_env.families import CUBIC
+from lc_env.families import family as _family
 from lc_env.gap_acceptance import GapAcceptanceConfig
 from lc_env.observation import OBSERVATIONS, observation_space, to_observation
 from lc_env.optimum import LIMIT_RTOL
@@ -108,6 +110,7 @@ class LaneChangeVectorEnv(gym.vector.VectorEnv):
         gap_acceptance: Any = None,
         highway_config: Any = None,
         observation: str = "si",
+        family: str = "cubic",
     ) -> None:
         self.num_envs = require_int("num_envs", num_envs, minimum=1)
         if traffic == "highway":
@@ -133,6 +136,8 @@ class LaneChangeVectorEnv(gym.vector.VectorEnv):
         self.reward_config = as_config("reward_config", reward_config, RewardConfig)
         self.gap_acceptance = as_config("gap_acceptance", gap_acceptance, GapAcceptanceConfig)
         self.observation = require_choice("observation", observation, OBSERVATIONS)
+        self.family = _family(family)
+        self._fam_one = None if self.family is CUBIC else self.family
 
         self.single_observation_space = observation_space(observation)
         self.single_action_space = gym.spaces.Box(
@@ -142,7 +147,7 @@ class LaneChangeVectorEnv(gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
         self._k = shortest_sx_per_speed(self.lane_width)
-        self._t_ref = math.sqrt(6.0 * self.lane_width / self.a_lim)
+        self._t_ref = math.sqrt(self.family.peak_accel * self.lane_width / self.a_lim)
         self._sx_star = self._reachable = None
         self._rngs: list[np.random.Generator] = []
         self._buf = np.empty((self.num_envs, _BLOCK, 3))
@@ -205,6 +210,7 @@ class LaneChangeVectorEnv(gym.vector.VectorEnv):
             "sx_star": self._sx_star.copy(),
             "limit_reachable": self._reachable.copy(),
             "a_lim": np.full(self.num_envs, self.a_lim),
+            "family": np.full(self.num_envs, self.family.name),
             "speed": X[:, 0].copy(),
             "crashed": np.zeros(self.num_envs, dtype=bool),
         }
@@ -265,13 +271,14 @@ class LaneChangeVectorEnv(gym.vector.VectorEnv):
         sx = np.minimum(X[:, 1] + 0.5 * (a + 1.0) * (X[:, 2] - X[:, 1]), X[:, 2])
         s = score_trusted(
             sx, X[:, 0], X[:, 1], X[:, 2], self.a_lim, self.lane_width, self.reward_config,
-            self._sx_star,
+            self._sx_star, self._fam_one,
         )  # fmt: skip
         n = self.num_envs
         no_gap = np.full(n, np.inf)
         final_info = {
             "action": a,
             "source": np.full(n, "synthetic"),
+            "family": np.full(n, self.family.name),
             "resamples": self._resamples,
             **s,
             "limit_reachable": self._reachable,

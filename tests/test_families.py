@@ -145,3 +145,109 @@ def test_quintic_scoring_one_and_batch_agree_and_the_optimum_maximises_the_rewar
 def test_an_unknown_family_is_refused():
     with pytest.raises(ValueError, match="family must be one of cubic, quintic"):
         peak_lateral_accel(100.0, 20.0, family="septic")
+
+
+def test_the_quintic_inverse_progress_is_exact():
+    from lc_env.gap_acceptance import inverse_progress
+
+    c = np.linspace(0.0, 1.0, 1001)
+    u = inverse_progress(c, "quintic")
+    np.testing.assert_allclose(family("quintic").shape(u), c, atol=1e-15)
+    assert np.all(np.diff(u) > 0)
+
+
+def test_the_env_scores_and_checks_the_family_on_the_same_scenarios():
+    import gymnasium as gym
+
+    import lc_env  # noqa: F401
+
+    cubic = gym.make("lc_env:LaneChange-v0", traffic="synthetic", profile="comfort")
+    quintic = gym.make("lc_env:LaneChange-v0", traffic="synthetic", profile="comfort",
+                       family="quintic")  # fmt: skip
+    for seed in range(20):
+        oc, ic = cubic.reset(seed=seed)
+        oq, iq = quintic.reset(seed=seed)
+        assert np.array_equal(oc, oq) and iq["family"] == "quintic"  # the same scenario
+        v, lo, hi = quintic.unwrapped.scenario.speed, quintic.unwrapped.scenario.sx_min, \
+            quintic.unwrapped.scenario.sx_max  # fmt: skip
+        assert iq["sx_star"] == optimal_sx(v, lo, hi, quintic.unwrapped.a_lim, family="quintic")
+        *_, info = quintic.step(np.array([0.25], np.float32))
+        s = score(info["sx"], v, lo, hi, quintic.unwrapped.a_lim, family="quintic")
+        assert info["peak_lateral_accel"] == pytest.approx(float(s.peak_lateral_accel), rel=1e-14)
+        assert info["endpoint_accel_step"] == 0.0 and info["rms_lateral_jerk"] > 0
+    with pytest.raises(ValueError, match="family must be one of"):
+        gym.make("lc_env:LaneChange-v0", traffic="synthetic", family="spline")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("check", ["predict", "simulate"])
+def test_highway_episodes_run_with_the_quintic(check):
+    from lc_env.env import LaneChangeEnv
+    from lc_env.gap_acceptance import predicted_collision
+
+    env = LaneChangeEnv(traffic="highway", family="quintic", safety_check=check)
+    for seed in range(3):
+        env.reset(seed=seed)
+        sc = env.scenario
+        _, info = env.evaluate(sc.sx_min)
+        assert info["family"] == "quintic" and info["safety_check"] == check
+        if check == "predict":  # the collision check follows the quintic's path
+            sy = sc.direction * sc.lane_width
+            want = predicted_collision(sc.sx_min, sc.speed, sc.vehicles, sy,
+                                       env.gap_acceptance, family="quintic")  # fmt: skip
+            assert info["collision"] == want
+
+
+def test_the_native_vector_env_matches_the_single_env_for_the_quintic():
+    import gymnasium as gym
+
+    import lc_env  # noqa: F401
+
+    venv = gym.make_vec("lc_env:LaneChange-v0", num_envs=4, vectorization_mode="vector_entry_point",
+                        traffic="synthetic", family="quintic")  # fmt: skip
+    obs, _ = venv.reset(seed=5)
+    actions = np.full((4, 1), -0.3, np.float32)
+    _, rewards, *_ = venv.step(actions)
+    for i in range(4):
+        env = gym.make("lc_env:LaneChange-v0", traffic="synthetic", family="quintic")
+        o, _ = env.reset(seed=5 + i)
+        assert np.array_equal(o, obs[i])
+        _, r, *_ = env.step(actions[i])
+        assert r == pytest.approx(float(rewards[i]), rel=1e-12)
+
+
+def test_the_study_scores_either_family_on_the_same_scenarios(tmp_path):
+    from planner.evaluation.config import StudyArgs
+    from planner.evaluation.study import run_study
+
+    runs = {
+        fam: run_study(
+            StudyArgs(
+                episodes=60,
+                seed=2,
+                family=fam,
+                out=str(tmp_path / fam),
+                policies=("oracle-comfort", "benchmark-2"),
+                progress=False,
+                figures=False,
+            )
+        )  # fmt: skip
+        for fam in FAMILIES
+    }
+    c, q = (runs[f].records for f in ("cubic", "quintic"))
+    assert np.array_equal(c["oracle-comfort"]["speed"], q["oracle-comfort"]["speed"])
+    # The quintic's optimum is 0.981 of the cubic's wherever neither is clipped to the range.
+    ratio = q["oracle-comfort"]["sx"] / c["oracle-comfort"]["sx"]
+    free = (c["oracle-comfort"]["sx"] > c["oracle-comfort"]["sx_min"]) & (
+        q["oracle-comfort"]["sx"] < q["oracle-comfort"]["sx_max"])  # fmt: skip
+    np.testing.assert_allclose(ratio[free], math.sqrt((10 / math.sqrt(3)) / 6), rtol=1e-12)
+    for run, fam in ((runs["cubic"], "cubic"), (runs["quintic"], "quintic")):
+        s = run.summary["policies"]["oracle-comfort"]
+        assert run.summary["meta"]["family"] == fam and s["mean_abs_sx_error"] == 0.0
+        assert s["rms_lateral_jerk"]["mean"] > 0 and s["lateral_jerk"]["mean"] > 0
+    steps = q["benchmark-2"]["endpoint_accel_step"]
+    assert np.all(steps == 0.0) and np.all(c["benchmark-2"]["endpoint_accel_step"] > 0)
+    # The same S_x has a lower peak a_y as a quintic, and a higher peak jerk (finite, though).
+    same = c["benchmark-2"]["sx"] == q["benchmark-2"]["sx"]
+    assert np.all(q["benchmark-2"]["peak_lateral_accel"][same]
+                  < c["benchmark-2"]["peak_lateral_accel"][same])  # fmt: skip

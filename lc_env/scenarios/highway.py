@@ -54,6 +54,8 @@ from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark
 
 from lc_env.constants import SPEED_RANGE_KMH, kmh_to_mps
+from lc_env.families import CUBIC, Family
+from lc_env.families import family as _family
 from lc_env.gap_acceptance import GapAcceptanceConfig, SurroundingVehicles, feasible_range
 from lc_env.scenarios.base import Scenario
 from lc_env.scenarios.synthetic import shortest_sx_per_speed
@@ -330,10 +332,13 @@ class _PlannedVehicle(Vehicle):
     (speed × heading direction) has longitudinal component V, as the model assumes.
     """
 
-    def __init__(self, road, start: np.ndarray, speed: float, sx: float, sy: float) -> None:
+    def __init__(
+        self, road, start: np.ndarray, speed: float, sx: float, sy: float, family: Family = CUBIC
+    ) -> None:
         super().__init__(road, start.copy(), 0.0, speed)
         self._start = start.copy()
         self._v, self._sx, self._sy, self._t = float(speed), float(sx), float(sy), 0.0
+        self._family = family
         self.color = VehicleGraphics.EGO_COLOR
 
     def act(self, action=None) -> None:
@@ -343,8 +348,13 @@ class _PlannedVehicle(Vehicle):
         self._t += dt
         x = self._v * self._t
         u = min(x / self._sx, 1.0)
-        slope = 6.0 * self._sy / self._sx * u * (1.0 - u)
-        self.position = self._start + np.array([x, self._sy * u * u * (3.0 - 2.0 * u)])
+        if self._family is CUBIC:
+            slope = 6.0 * self._sy / self._sx * u * (1.0 - u)
+            y = self._sy * u * u * (3.0 - 2.0 * u)
+        else:
+            slope = self._sy / self._sx * self._family.shape_one(u, 1)
+            y = self._sy * self._family.shape_one(u, 0)
+        self.position = self._start + np.array([x, y])
         self.heading = math.atan(slope)
         self.speed = self._v * math.sqrt(1.0 + slope * slope)
         self.impact = None  # a crash is recorded (crashed flag), not acted out
@@ -522,10 +532,12 @@ def simulate_lane_change(
     sx: float,
     config: GapAcceptanceConfig | None = None,
     on_step: Callable[[float, bool], None] | None = None,
+    family: str | Family = "cubic",
 ) -> dict:
     """Closed-loop check of a lane change of length ``sx`` (m) in a highway scenario.
 
-    The ego follows the planned cubic (constant longitudinal speed V_s) while highway-env steps
+    The ego follows the planned cubic (or quintic, ``family``; constant longitudinal speed V_s)
+    while highway-env steps
     the surrounding IDM/MOBIL vehicles, which react to it, for T + ``post_horizon`` seconds.
     Mutates the scene (it ends at the final state; a scene is simulated at most once).
     ``on_step(t, crashed)`` is called at the decision (t = 0) and after every simulation step
@@ -546,7 +558,7 @@ def simulate_lane_change(
     road = scene.road
     v = scenario.speed
     sy = scenario.direction * scenario.lane_width
-    ego = _PlannedVehicle(road, scene.start_position, v, sx, sy)
+    ego = _PlannedVehicle(road, scene.start_position, v, sx, sy, _family(family))
     road.vehicles = [ego if x is scene.ego else x for x in road.vehicles]
     scene.ego = ego
     f = scene.frequency

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 from lc_env.constants import DEFAULT_LANE_WIDTH, SAFETY_CHECKS, TRAFFIC_SOURCES
+from lc_env.families import FAMILIES
 from lc_env.profiles import PROFILES
 from lc_env.validation import require_choice, require_float, require_int
 from planner.arguments import arg
@@ -50,6 +51,9 @@ MAX_EPISODES = 100_000_000
 """Most episodes a study may have; the memory and disk it needs are also checked before it runs
 (:func:`planner.evaluation.study.run_study`)."""
 
+FAMILY_NAMES = tuple(FAMILIES)
+"""Trajectory families a study can score (:mod:`lc_env.families`)."""
+
 RECORD_FORMATS = ("csv", "parquet")
 """File formats of a study's episode records."""
 
@@ -86,6 +90,9 @@ class StudyArgs:
             new local instance of ``workers`` CPUs, or a cluster address (``"auto"``,
             ``"ray://host:10001"``); None (default) for no Ray.
         worker_threads: BLAS/torch threads of each worker process or Ray task.
+        family: the trajectory family every policy's S_x is scored as, ``"cubic"`` (the
+            paper's) or ``"quintic"`` (:mod:`lc_env.families`); the oracles are that family's
+            optimum, the learned policies plan as trained.
         records: the episode records' file, ``"csv"`` (``episodes.csv``) or ``"parquet"``
             (``episodes.parquet``, typed columns, zstd: about 4× smaller and faster to write;
             needs the ``parquet`` extra).
@@ -125,6 +132,9 @@ class StudyArgs:
     )
     worker_threads: int = arg(1, "BLAS/torch threads per worker process or Ray task")
     records: str = arg("csv", "episode records file format", choices=RECORD_FORMATS)
+    family: str = arg(
+        "cubic", "trajectory family scored: the paper's cubic or the quintic", choices=FAMILY_NAMES
+    )
     shard_episodes: int | None = arg(
         None, "episodes per shard (default: 20000 synthetic, 100 highway)", metavar="N"
     )
@@ -146,6 +156,7 @@ class StudyArgs:
         if self.ray is not None and not isinstance(self.ray, str):
             raise ValueError(f"ray must be a cluster address (str) or None, got {self.ray!r}")
         require_choice("records", self.records, RECORD_FORMATS)
+        require_choice("family", self.family, FAMILY_NAMES)
         if self.shard_episodes is not None:
             require_int("shard_episodes", self.shard_episodes, minimum=1,
                         maximum=MAX_SHARD_EPISODES)  # fmt: skip

@@ -71,16 +71,17 @@ class Policy:
 
 
 class OraclePolicy(Policy):
-    """The profile's closed-form S_x* (DESIGN.md)."""
+    """The profile's closed-form S_x* (DESIGN.md) for the trajectory ``family``."""
 
-    def __init__(self, profile: str, lane_width: float) -> None:
+    def __init__(self, profile: str, lane_width: float, family: str = "cubic") -> None:
         self.name = f"oracle-{profile}"
         self.profile = profile
         self._a_lim = profile_limit(profile)
         self._sy = lane_width
+        self._family = family
 
     def choose(self, X: np.ndarray) -> Choice:
-        sx = optimal_sx(X[:, 0], X[:, 1], X[:, 2], self._a_lim, self._sy)
+        sx = optimal_sx(X[:, 0], X[:, 1], X[:, 2], self._a_lim, self._sy, family=self._family)
         n = len(sx)
         return Choice(sx, np.full(n, ""), np.zeros(n, dtype=bool))
 
@@ -163,14 +164,17 @@ def _import_object(path: str, argument: str) -> Any:
     return obj
 
 
-def make_policy(spec: str, lane_width: float, argument: str = "--policies") -> Policy:
-    """Build the policy named by ``spec`` (see the module notes).
+def make_policy(
+    spec: str, lane_width: float, argument: str = "--policies", family: str = "cubic"
+) -> Policy:
+    """Build the policy named by ``spec`` (see the module notes); an oracle is the optimum of
+    the trajectory ``family`` (the learned policies are what they were trained as).
 
     ``argument`` is the option named in error messages. Raises ``ValueError`` for an unknown name, and ``LookupError`` when a shipped model is not
     installed (the study skips optional SB3 agents in that case).
     """
     if spec in ORACLES:
-        return OraclePolicy(own_profile(spec), lane_width)
+        return OraclePolicy(own_profile(spec), lane_width, family)
     trivial, at, scored = spec.partition("@")
     if trivial in TRIVIAL:
         profile = scored if at else TRIVIAL[trivial]

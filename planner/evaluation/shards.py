@@ -43,12 +43,14 @@ __all__ = [
 CSV_COLUMNS = (
     "episode", "seed", "speed", "sx_min", "sx_max", "policy", "profile", "sx", "duration",
     "peak_lateral_accel", "meets_limit", "reward", "collision", "min_gap", "head", "clamped",
-    "sx_star", "abs_sx_error",
+    "sx_star", "abs_sx_error", "lateral_jerk", "rms_lateral_jerk", "endpoint_accel_step",
 )  # fmt: skip
+"""``episodes.csv``'s columns. The last three: peak |jerk| (m/s³; the cubic's interior jerk),
+RMS jerk (m/s³) and the a_y step at each end (m/s²; the cubic's impulses, 0 for the quintic)."""
 
 SUMMARY_COLUMNS = (
     "duration", "peak_lateral_accel", "meets_limit", "collision", "reward", "oracle_reward",
-    "abs_sx_error", "clamped", "head_p", "head_bp",
+    "abs_sx_error", "clamped", "head_p", "head_bp", "lateral_jerk", "rms_lateral_jerk",
 )  # fmt: skip
 """Per-policy columns kept for the summary (``head_p``: the P head planned; ``head_bp``: the
 policy is a gated planner's B or P head)."""
@@ -67,6 +69,7 @@ class ShardJob:
         lane_width: S_y, m.
         safety_check: highway collision check.
         records: format of the episode records, ``"csv"`` or ``"parquet"`` (pyarrow).
+        family: the trajectory family scored (``"cubic"`` or ``"quintic"``).
     """
 
     index: int
@@ -77,6 +80,7 @@ class ShardJob:
     lane_width: float
     safety_check: str
     records: str = "csv"
+    family: str = "cubic"
 
     @property
     def stop(self) -> int:
@@ -119,17 +123,21 @@ def plan_shards(episodes: int, shard_episodes: int) -> list[tuple[int, int]]:
 _POLICIES: dict[tuple[Any, ...], list[Policy]] = {}  # built once per process and study setup
 
 
-def remember_policies(specs: tuple[str, ...], lane_width: float, policies: list[Policy]) -> None:
+def remember_policies(
+    specs: tuple[str, ...], lane_width: float, policies: list[Policy], family: str = "cubic"
+) -> None:
     """Let shards run in this process use policies already built here (the serial study)."""
     _POLICIES.clear()
-    _POLICIES[(tuple(specs), lane_width)] = list(policies)
+    _POLICIES[(tuple(specs), lane_width, family)] = list(policies)
 
 
 def _policies(job: ShardJob) -> list[Policy]:
-    key = (job.policies, job.lane_width)
+    key = (job.policies, job.lane_width, job.family)
     if key not in _POLICIES:
         _POLICIES.clear()
-        _POLICIES[key] = [make_policy(spec, job.lane_width) for spec in job.policies]
+        _POLICIES[key] = [
+            make_policy(spec, job.lane_width, family=job.family) for spec in job.policies
+        ]
     return _POLICIES[key]
 
 
@@ -167,7 +175,8 @@ def _synthetic(job: ShardJob, policies: list[Policy]):
 def _highway(job: ShardJob, policies: list[Policy]):
     from lc_env.env import LaneChangeEnv
 
-    env = LaneChangeEnv(traffic="highway", lane_width=job.lane_width, safety_check=job.safety_check)
+    env = LaneChangeEnv(traffic="highway", lane_width=job.lane_width,
+                        safety_check=job.safety_check, family=job.family)  # fmt: skip
     n = len(job.seeds)
     X = np.empty((n, 3))
     parts = {p.name: ([], [], []) for p in policies}
@@ -194,10 +203,10 @@ def _highway(job: ShardJob, policies: list[Policy]):
     return X, choices, collisions, gaps
 
 
-def _score(p: Policy, X: np.ndarray, choice: Choice, collision, gap, lane_width: float):
+def _score(p: Policy, X, choice: Choice, collision, gap, lane_width: float, family="cubic"):
     speed, lo, hi = X[:, 0], X[:, 1], X[:, 2]
     sx = np.clip(choice.sx, lo, hi)  # float32 observations can put a clamp a rounding outside
-    s = score(sx, speed, lo, hi, profile_limit(p.profile), lane_width, collision)
+    s = score(sx, speed, lo, hi, profile_limit(p.profile), lane_width, collision, family=family)
     head = np.asarray(choice.head).astype(str)
     return {
         "sx": sx,
@@ -214,6 +223,9 @@ def _score(p: Policy, X: np.ndarray, choice: Choice, collision, gap, lane_width:
         "oracle_reward": s.reward + s.regret,
         "head_p": head == "P",
         "head_bp": np.isin(head, ["B", "P"]),
+        "lateral_jerk": s.lateral_jerk,
+        "rms_lateral_jerk": s.rms_lateral_jerk,
+        "endpoint_accel_step": s.endpoint_accel_step,
     }
 
 
@@ -246,13 +258,14 @@ def _rows(prefixes: list[str], p: Policy, r: dict[str, np.ndarray]) -> bytes:
         prefixes, r["sx"].tolist(), r["duration"].tolist(), r["peak_lateral_accel"].tolist(),
         r["meets_limit"].tolist(), r["reward"].tolist(), r["collision"].tolist(),
         r["min_gap"].tolist(), r["head"].tolist(), r["clamped"].tolist(), r["sx_star"].tolist(),
-        r["abs_sx_error"].tolist(),
+        r["abs_sx_error"].tolist(), r["lateral_jerk"].tolist(), r["rms_lateral_jerk"].tolist(),
+        r["endpoint_accel_step"].tolist(),
     )  # fmt: skip
     text = "".join(
         [
             f"{pre}{middle}{sx!r},{T!r},{pk!r},{ok:d},{rew!r},{col:d},{gap!r},{head},{cl:d},"
-            f"{star!r},{err!r}\n"
-            for pre, sx, T, pk, ok, rew, col, gap, head, cl, star, err in cols
+            f"{star!r},{err!r},{jk!r},{rms!r},{step!r}\n"
+            for pre, sx, T, pk, ok, rew, col, gap, head, cl, star, err, jk, rms, step in cols
         ]
     )
     return text.encode("utf-8")
@@ -302,7 +315,8 @@ def run_shard(job: ShardJob) -> ShardOutput:
     columns, rows = {}, []
     prefixes = _prefixes(job, X) if job.records == "csv" else None
     for j, p in enumerate(policies):
-        r = _score(p, X, choices[p.name], collisions[p.name], gaps[p.name], job.lane_width)
+        r = _score(p, X, choices[p.name], collisions[p.name], gaps[p.name], job.lane_width,
+                   job.family)  # fmt: skip
         for name in SUMMARY_COLUMNS:
             columns[f"{j}/{name}"] = np.ascontiguousarray(r[name])
         rows.append(_rows(prefixes, p, r) if prefixes is not None else _parquet(job, X, p, r))

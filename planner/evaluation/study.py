@@ -120,7 +120,7 @@ def _resolve_policies(args: StudyArgs) -> tuple[list[Policy], dict[str, str]]:
     policies, skipped = [], {}
     for spec in args.policies:
         try:
-            policies.append(make_policy(spec, args.lane_width))
+            policies.append(make_policy(spec, args.lane_width, family=args.family))
         except LookupError as exc:
             # Optional shipped models (the SB3 agents) are skipped, not fatal, when absent.
             if spec.startswith("sb3-"):
@@ -164,6 +164,9 @@ def _policy_summary(p: Policy, rec: dict[str, np.ndarray]) -> dict:
         "mean_oracle_reward": float(rec["oracle_reward"].mean()),
         "mean_abs_sx_error": float(rec["abs_sx_error"].mean()),
         "clamped_rate": float(np.mean(rec["clamped"])),
+        # peak |jerk| (the cubic's interior jerk; its ends are impulses) and RMS jerk, m/s³
+        "lateral_jerk": _stats(rec["lateral_jerk"]),
+        "rms_lateral_jerk": _stats(rec["rms_lateral_jerk"]),
     }
     if rec["head_bp"].any():
         out["p_head_rate"] = float(np.mean(rec["head_p"]))
@@ -175,14 +178,14 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     meta = summary["meta"]
     lines = [
         f"Comparison study: {meta['episodes']:,} {meta['traffic']} episodes, seed {meta['seed']}, "
-        f"lane width {meta['lane_width']} m"
+        f"lane width {meta['lane_width']} m, {meta.get('family', 'cubic')} lane changes"
         + (f", safety check {meta['safety_check']}" if meta["traffic"] == "highway" else "")
         + ".",
         "",
         "| policy | profile | mean T (s) | std T | T p5/p50/p95 (s) | mean peak a_y (m/s²) | "
         "std peak | peak p5/p50/p95 | viol. own (>5 %) | viol. b/c/m | collisions | mean reward "
-        "(oracle) | mean \\|S_x − S_x*\\| (m) | clamped | P head |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "(oracle) | mean \\|S_x − S_x*\\| (m) | clamped | P head | mean peak / RMS jerk (m/s³) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, s in summary["policies"].items():
         T, pk, vr = s["duration"], s["peak_lateral_accel"], s["violation_rate"]
@@ -194,7 +197,8 @@ def summary_markdown(summary: dict[str, Any]) -> str:
             f"({s['own_violation_rate_5pct']:.1%}) | "
             f"{vr['baseline']:.1%}/{vr['comfort']:.1%}/{vr['mobility']:.1%} | "
             f"{s['collision_rate']:.2%} | {s['mean_reward']:.3f} ({s['mean_oracle_reward']:.3f}) | "
-            f"{s['mean_abs_sx_error']:.2f} | {s['clamped_rate']:.1%} | {p_head} |"
+            f"{s['mean_abs_sx_error']:.2f} | {s['clamped_rate']:.1%} | {p_head} | "
+            f"{s['lateral_jerk']['mean']:.3f} / {s['rms_lateral_jerk']['mean']:.3f} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -226,6 +230,7 @@ def _summary(args: StudyArgs, scenario: dict[str, np.ndarray], policies: dict[st
             "seed": args.seed,
             "lane_width": args.lane_width,
             "safety_check": args.safety_check,
+            "family": args.family,
             "scenarios": {
                 "speed_kmh": _stats(mps_to_kmh(scenario["speed"])),
                 "sx_min": _stats(scenario["sx_min"]),
@@ -307,7 +312,15 @@ def _jobs(args: StudyArgs, policies: list[Policy]) -> list[ShardJob]:
     specs = tuple(p.name for p in policies)
     return [
         ShardJob(
-            k, a, seeds[a:b], specs, args.traffic, args.lane_width, args.safety_check, args.records
+            k,
+            a,
+            seeds[a:b],
+            specs,
+            args.traffic,
+            args.lane_width,
+            args.safety_check,
+            args.records,
+            args.family,
         )  # fmt: skip
         for k, (a, b) in enumerate(plan_shards(args.episodes, args.shard_size))
     ]
@@ -349,7 +362,7 @@ def run_study(args: StudyArgs) -> StudyResult:
         for name, why in skipped.items():
             print(f"skipping {name}: {why}")
         jobs = _jobs(args, policies)
-        remember_policies(jobs[0].policies, args.lane_width, policies)
+        remember_policies(jobs[0].policies, args.lane_width, policies, args.family)
         out = Path(args.out)
         with atomic_directory(out, "benchmark") as tmp:
             spool = _Spool(tmp / ".shards", len(jobs), len(policies))
