@@ -16,7 +16,7 @@ SCRIPTS = sorted(p.stem for p in RESEARCH.glob("*.py"))
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 17
+    assert len(SCRIPTS) == 18
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -198,3 +198,11 @@ def test_record_reading_memory(tmp_path, capsys):
     assert load_script("record_reading_memory").main(argv) == 0
     r = json.loads(out.read_text())
     assert r["records"] == 450 and r["rejected"] == 50
+
+
+def test_family_comparison(tmp_path, capsys):
+    out = tmp_path / "f.json"
+    assert load_script("family_comparison").main(["--episodes", "40", "--json", str(out)]) == 0
+    r = json.loads(out.read_text())
+    assert set(r["policies"]["oracle-comfort"]) == {"cubic", "quintic"}
+    assert all(0.97 < x <= 1.0 for x in r["oracle_duration_ratio"].values())
