@@ -252,7 +252,12 @@ def _killed_run(c: Ctx, sig: int) -> None:
     subprocess.run(_bench(out, 20), check=True, capture_output=True)
     proc = subprocess.Popen(_bench(out, 400_000), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)  # fmt: skip
-    time.sleep(2.5)  # into its episodes
+    deadline = time.monotonic() + 60  # until its temporary result exists: it is writing
+    while time.monotonic() < deadline and not any(
+        p.name.startswith(".D.lc-tmp-") for p in c.tmp.iterdir()
+    ):
+        time.sleep(0.05)
+    time.sleep(0.3)
     proc.send_signal(sig)
     proc.wait(timeout=60)
     _complete(out)  # the previous result, whole
@@ -524,11 +529,14 @@ def case_study_holds_every_row(c: Ctx) -> None:
     from planner.evaluation.config import StudyArgs
     from planner.evaluation.study import run_study
 
-    a = run_study(StudyArgs(episodes=30, policies=("oracle-comfort", "benchmark-1"), out="a",
-                            progress=False, figures=False))  # fmt: skip
-    b = run_study(StudyArgs(episodes=30, policies=("oracle-comfort", "benchmark-1"), out="b",
-                            progress=False, figures=False, shard_episodes=30))  # fmt: skip
-    assert a.summary == b.summary  # shards of bounded size, merged exactly
+    # Policies without float32 networks, so that only the merge could change a number: 5
+    # shards of 7 episodes and one of 33 must give the same bytes.
+    kw = dict(episodes=33, policies=("oracle-comfort", "always-longest"), progress=False,
+              figures=False)  # fmt: skip
+    run_study(StudyArgs(out="a", shard_episodes=7, **kw))
+    run_study(StudyArgs(out="b", **kw))
+    for name in ("summary.json", "episodes.csv"):
+        assert (c.tmp / "a" / name).read_bytes() == (c.tmp / "b" / name).read_bytes()
 
 
 CASES = {name.removeprefix("case_"): fn for name, fn in dict(globals()).items()

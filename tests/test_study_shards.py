@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -88,15 +89,23 @@ def test_a_worker_that_dies_names_its_shard_and_keeps_the_previous_result(tmp_pa
     _study(out, policies=("oracle-baseline",))
     before = {n: (out / n).read_bytes() for n in OUTPUTS}
     monkeypatch.setenv("LC_TEST_DRIVER_PID", str(os.getpid()))
-    with pytest.raises(ShardError, match=r"shard \d+ \(episodes \d+–\d+\) failed: its worker"):
+    # The pool cannot tell which running shard's process died: the message names them all.
+    with pytest.raises(
+        ShardError, match=r"shards? [\d, ]+ \(episodes \d+–\d+\) failed: its worker"
+    ):
         _study(out, policies=("tests.study_helpers:DiesOutsideTheDriver",), workers=2, seed=5)
     assert {n: (out / n).read_bytes() for n in OUTPUTS} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep"]  # no partial directory
 
 
-def test_a_policy_error_in_a_shard_is_one_value_error_naming_the_shard(tmp_path):
-    with pytest.raises(ValueError, match=r"^shard \d+ \(episodes .*non-finite action"):
-        _study(tmp_path / "nan", policies=("tests.study_helpers:NaNOnWideRanges",))
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_policy_error_in_a_shard_is_a_shard_error_naming_it(tmp_path, workers):
+    # The same failure, the same message, whether the shard ran here or in a worker.
+    with pytest.raises(
+        ShardError, match=r"^shard \d+ \(episodes .*failed: ValueError: .*non-finite"
+    ):
+        _study(tmp_path / "nan", policies=("tests.study_helpers:NaNOnWideRanges",),
+               workers=workers)  # fmt: skip
     assert not (tmp_path / "nan").exists()
     assert list(tmp_path.iterdir()) == []
 
@@ -204,3 +213,63 @@ def test_parquet_records_are_identical_from_workers(tmp_path):
     _study(tmp_path / "two", records="parquet", workers=2)
     for name in ("episodes.parquet", "summary.json"):
         assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
+
+
+@pytest.mark.slow
+def test_torch_policies_give_identical_outputs_in_every_executor(tmp_path):
+    # torch's float32 results depend on its thread count: every executor uses worker_threads.
+    kw = dict(episodes=300, shard_episodes=100, policies=("sb3-baseline", "planner-pmobi"))
+    _study(tmp_path / "one", **kw)
+    _study(tmp_path / "two", workers=2, **kw)
+    _same_outputs(tmp_path / "one", tmp_path / "two")
+
+
+def _children_of(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(d.name))
+        except (OSError, ValueError, IndexError):
+            continue  # it exited meanwhile
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.slow
+def test_sigterm_to_the_driver_stops_its_workers_and_keeps_the_output(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "D"
+    _study(out, policies=("oracle-baseline",), episodes=10)
+    before = (out / "summary.json").read_bytes()
+    cmd = [sys.executable, "-m", "planner.cli", "benchmark", "--episodes", "3000000", "--out",
+           str(out), "--policies", "oracle-comfort", "benchmark-1", "--workers", "2",
+           "--no-figures", "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    workers: list[int] = []
+    while time.monotonic() < deadline and len(workers) < 2:
+        workers = [p for p in _children_of(proc.pid)
+                   if "spawn_main" in Path(f"/proc/{p}/cmdline").read_text(errors="replace")]  # fmt: skip
+        time.sleep(0.2)
+    assert len(workers) == 2, "the study did not start its workers"
+    time.sleep(1.0)  # into the shards
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(_alive(p) for p in workers):
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in workers), "workers outlived the driver"
+    assert (out / "summary.json").read_bytes() == before

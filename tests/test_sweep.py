@@ -44,16 +44,19 @@ def test_a_sweep_in_two_workers_writes_one_agent_per_run_and_a_table(tmp_path):
     assert rows[0]["seed"] == 0 and rows[1]["seed"] == 1
 
 
-def _children(pid: int) -> list[int]:
+def _run_processes(pid: int) -> list[int]:
+    """The sweep's run processes (spawned children that are not the resource tracker)."""
     out = []
     for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                stat = (d / "stat").read_text()
-            except OSError:
-                continue
-            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
-                out.append(int(d.name))
+        if not d.name.isdigit():
+            continue
+        try:  # a process may exit while it is read
+            ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (d / "cmdline").read_text(errors="replace")
+        except (OSError, ValueError, IndexError):
+            continue
+        if ppid == pid and "multiprocessing.spawn" in cmdline and "resource_tracker" not in cmdline:
+            out.append(int(d.name))
     return out
 
 
@@ -67,20 +70,20 @@ def test_a_run_whose_process_dies_is_reported_and_the_others_finish(tmp_path):
     deadline = time.monotonic() + 60
     workers: list[int] = []
     while len(workers) < 2 and time.monotonic() < deadline:
-        # spawn's children: the resource tracker is one more, the run processes the rest
-        workers = [p for p in _children(proc.pid)
-                   if "multiprocessing.spawn" in Path(f"/proc/{p}/cmdline").read_text()
-                   and "resource_tracker" not in Path(f"/proc/{p}/cmdline").read_text()]  # fmt: skip
+        workers = _run_processes(proc.pid)
         time.sleep(0.1)
     assert len(workers) == 2, "the sweep did not start two run processes"
-    victim = min(workers)  # the first started: seed 0
-    os.kill(victim, signal.SIGKILL)
+    os.kill(workers[0], signal.SIGKILL)  # one of the two runs, whichever it is
     stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 1, stderr
-    rows = _check_output(out, ["td3-comfort-seed1"], ["td3-comfort-seed0"])
-    assert "its worker process died (exit code -9)" in rows[0]["error"]
-    assert "1 of 2 runs failed: td3-comfort-seed0" in stdout
-    assert "td3-comfort-seed0`: its worker process died" in (out / "table.md").read_text()
+    rows = json.loads((out / "runs.json").read_text())
+    (dead,) = [r["name"] for r in rows if r["status"] == "failed"]
+    (alive,) = [r["name"] for r in rows if r["status"] == "ok"]
+    _check_output(out, [alive], [dead])
+    assert "its worker process died (exit code -9)" in next(r["error"] for r in rows
+                                                            if r["name"] == dead)  # fmt: skip
+    assert f"1 of 2 runs failed: {dead}" in stdout
+    assert f"{dead}`: its worker process died" in (out / "table.md").read_text()
 
 
 @pytest.mark.parametrize(

@@ -23,9 +23,7 @@ from __future__ import annotations
 
 import multiprocessing
 import multiprocessing.connection
-import os
 import statistics
-import sys
 import tempfile
 import time
 import traceback
@@ -37,10 +35,15 @@ from typing import Any
 from lc_env.profiles import PROFILES
 from planner.agents.config import Args, SweepArgs
 from planner.io import atomic_directory, claimed_output, dumps
+from planner.parallel import (
+    RAY_INSTALL_HINT,
+    sigterm_as_exit,
+    start_ray,
+    threads_limited,
+    worker_init,
+)
 
 __all__ = ["SweepResult", "run_sweep", "sweep_table"]
-
-RAY_INSTALL_HINT = "--ray needs Ray: pip install -e '.[ray]' (or pip install 'ray[default]')"
 
 
 @dataclass
@@ -62,9 +65,11 @@ class SweepResult:
 
 def _train_one(name: str, args: Args, threads: int) -> dict[str, Any]:
     """One run, anywhere: its row, with the agent's files as bytes under ``"files"``."""
-    from planner.evaluation.shards import limit_threads
+    with threads_limited(threads):
+        return _train_here(name, args)
 
-    limit_threads(threads)
+
+def _train_here(name: str, args: Args) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         from planner.agents.artifact import save_agent
@@ -94,7 +99,8 @@ def _failed_row(name: str, args: Args, why: str) -> dict[str, Any]:
 
 
 def _child(conn: Any, name: str, args: Args, threads: int) -> None:
-    conn.send(_train_one(name, args, threads))
+    worker_init(threads)  # its thread budget; and it dies with the sweep (Linux)
+    conn.send(_train_here(name, args))
     conn.close()
 
 
@@ -111,29 +117,8 @@ def _processes(
     queue = list(runs)[::-1]
     running: dict[Any, tuple[Any, Any, str, Args]] = {}  # connection -> (process, conn, run)
     try:
-        while queue or running:
-            while queue and len(running) < workers:
-                name, args = queue.pop()
-                recv, send = ctx.Pipe(duplex=False)
-                proc = ctx.Process(target=_child, args=(send, name, args, threads), daemon=True)
-                proc.start()
-                send.close()  # the child holds the only writer: EOF when it dies
-                running[recv] = (proc, recv, name, args)
-            # Wait on the pipes, not the processes: a child blocks in send() until its result
-            # (an agent of tens of kB) is read, so it cannot exit first.
-            for recv in multiprocessing.connection.wait(list(running)):
-                proc, _, name, args = running.pop(recv)
-                try:
-                    row = recv.recv()
-                except (EOFError, OSError):
-                    row = None
-                recv.close()
-                proc.join()
-                if row is None:
-                    row = _failed_row(
-                        name, args, f"its worker process died (exit code {proc.exitcode})"
-                    )
-                yield row
+        with sigterm_as_exit():
+            yield from _schedule(ctx, queue, running, workers, threads)
     finally:
         for proc, recv, _, _ in running.values():
             proc.terminate()
@@ -142,43 +127,61 @@ def _processes(
             proc.join()
 
 
+def _schedule(ctx, queue, running, workers: int, threads: int) -> Iterator[dict[str, Any]]:
+    while queue or running:
+        while queue and len(running) < workers:
+            name, args = queue.pop()
+            recv, send = ctx.Pipe(duplex=False)
+            proc = ctx.Process(target=_child, args=(send, name, args, threads), daemon=True)
+            proc.start()
+            send.close()  # the child holds the only writer: EOF when it dies
+            running[recv] = (proc, recv, name, args)
+        # Wait on the pipes, not the processes: a child blocks in send() until its result
+        # (an agent of tens of kB) is read, so it cannot exit first.
+        for recv in multiprocessing.connection.wait(list(running)):
+            proc, _, name, args = running.pop(recv)
+            try:
+                row = recv.recv()
+            except (EOFError, OSError):
+                row = None
+            recv.close()
+            proc.join()
+            if row is None:
+                row = _failed_row(
+                    name, args, f"its worker process died (exit code {proc.exitcode})"
+                )
+            yield row
+
+
 def _ray(
     runs: list[tuple[str, Args]], address: str, workers: int, threads: int
 ) -> Iterator[dict[str, Any]]:
-    try:
-        import ray
-    except ImportError:
-        raise ValueError(RAY_INSTALL_HINT) from None
-    started = not ray.is_initialized()
-    if started:
-        kwargs: dict[str, Any] = {"address": address or None, "include_dashboard": False,
-                                  "log_to_driver": False}  # fmt: skip
-        if not address and not os.environ.get("RAY_ADDRESS"):
-            kwargs["num_cpus"] = workers * threads
-            path = os.pathsep.join(p for p in sys.path if p and os.path.isdir(p))
-            kwargs["runtime_env"] = {"env_vars": {"PYTHONPATH": path}}
-        try:
-            ray.init(**kwargs)
-        except ConnectionError as exc:
-            raise ValueError(f"--ray: cannot reach a Ray cluster at {address!r} ({exc})") from None
+    started = start_ray(address, workers * threads)
+    import ray
+
     task = ray.remote(num_cpus=threads, max_retries=0)(_train_one)
     pending = {task.remote(name, args, threads): (name, args) for name, args in runs}
     try:
-        while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            for ref in done:
-                name, args = pending.pop(ref)
-                try:
-                    yield ray.get(ref)
-                except Exception as exc:  # the task's process died, or Ray failed it
-                    dead = "WorkerCrashed" in type(exc).__name__
-                    why = "its worker process died" if dead else f"{type(exc).__name__}: {exc}"
-                    yield _failed_row(name, args, why)
+        with sigterm_as_exit():
+            yield from _collect(ray, pending)
     finally:
         for ref in pending:
             ray.cancel(ref, force=True)
         if started:
             ray.shutdown()
+
+
+def _collect(ray: Any, pending: dict) -> Iterator[dict[str, Any]]:
+    while pending:
+        done, _ = ray.wait(list(pending), num_returns=1)
+        for ref in done:
+            name, args = pending.pop(ref)
+            try:
+                yield ray.get(ref)
+            except Exception as exc:  # the task's process died, or Ray failed it
+                dead = "WorkerCrashed" in type(exc).__name__
+                why = "its worker process died" if dead else f"{type(exc).__name__}: {exc}"
+                yield _failed_row(name, args, why)
 
 
 def sweep_table(rows: list[dict[str, Any]]) -> str:

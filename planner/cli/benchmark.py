@@ -6,6 +6,7 @@ The flags are generated from :class:`~planner.evaluation.config.StudyArgs`.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 
@@ -37,10 +38,12 @@ def run(args: argparse.Namespace) -> int:
 
     claim_output("--out", args.out, "dir", "benchmark")  # held until the command ends
     study = from_namespace(StudyArgs, args)
+    existed = os.path.lexists(args.out)
     try:
         result = run_study(study)
     except ShardError as exc:  # not the user's input: a worker died or a shard raised
-        print(f"lc-planner benchmark: failed: {exc}; {args.out} is unchanged", file=sys.stderr)
+        kept = f"{args.out} is unchanged" if existed else "nothing was written"
+        print(f"lc-planner benchmark: failed: {exc}; {kept}", file=sys.stderr)
         return 1
     print(summary_markdown(result.summary))
     print("Paper (§IV.D.3) side by side:\n")

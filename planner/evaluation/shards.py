@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -37,7 +36,6 @@ __all__ = [
     "ShardOutput",
     "plan_shards",
     "run_shard",
-    "limit_threads",
 ]
 
 CSV_COLUMNS = (
@@ -139,28 +137,6 @@ def _policies(job: ShardJob) -> list[Policy]:
             make_policy(spec, job.lane_width, family=job.family) for spec in job.policies
         ]
     return _POLICIES[key]
-
-
-def limit_threads(threads: int) -> None:
-    """Give this process ``threads`` BLAS/OpenMP threads (and torch, now or once imported).
-
-    Called first in every worker process: N workers of the machine's default thread count on
-    N cores would oversubscribe it. The environment variables reach libraries imported later
-    (torch reads ``OMP_NUM_THREADS`` at import).
-    """
-    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[name] = str(threads)
-    try:
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(threads)
-    except Exception:  # no threadpoolctl or nothing it can limit: the variables still apply
-        pass
-    import sys
-
-    torch = sys.modules.get("torch")
-    if torch is not None:
-        torch.set_num_threads(threads)
 
 
 def _synthetic(job: ShardJob, policies: list[Policy]):

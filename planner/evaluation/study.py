@@ -246,7 +246,7 @@ class _Spool:
 
     Shards arrive in any order; each is written under its own number and read back in shard
     order, so the merge is the same whichever executor ran them. One column of one policy is
-    in memory at a time (8 bytes per episode).
+    in memory at a time (:data:`BYTES_PER_EPISODE`).
     """
 
     def __init__(self, directory: Path, n_shards: int, n_policies: int) -> None:
@@ -265,12 +265,14 @@ class _Spool:
             self._name(out.index, f"p{j:03d}.rows").write_bytes(rows)
         self.seconds[out.index] = out.seconds
 
-    def column(self, j: int, name: str) -> np.ndarray:
-        parts = []
+    def columns(self, j: int) -> dict[str, np.ndarray]:
+        """Policy ``j``'s summary columns over every shard (each shard's file opened once)."""
+        parts: dict[str, list[np.ndarray]] = {name: [] for name in SUMMARY_COLUMNS}
         for k in range(self.n_shards):
             with np.load(self._name(k, "npz"), allow_pickle=False) as z:
-                parts.append(z[f"{j}/{name}"])
-        return np.concatenate(parts)
+                for name in SUMMARY_COLUMNS:
+                    parts[name].append(z[f"{j}/{name}"])
+        return {name: np.concatenate(p) for name, p in parts.items()}
 
     def scenario(self, c: int) -> np.ndarray:
         return np.concatenate(
@@ -302,8 +304,7 @@ class _Spool:
 def _policy_summaries(spool: _Spool, policies: list[Policy]) -> dict[str, dict]:
     out = {}
     for j, p in enumerate(policies):
-        rec = {name: spool.column(j, name) for name in SUMMARY_COLUMNS}
-        out[p.name] = _policy_summary(p, rec)
+        out[p.name] = _policy_summary(p, spool.columns(j))
     return out
 
 
@@ -331,7 +332,7 @@ def _executor(args: StudyArgs, jobs: list[ShardJob]):
         return ray_tasks(jobs, args.ray, args.workers, args.worker_threads)
     if args.workers > 1:
         return processes(jobs, args.workers, args.worker_threads)
-    return serial(jobs)
+    return serial(jobs, args.worker_threads)
 
 
 def _write_outputs(tmp: Path, args: StudyArgs, summary: dict[str, Any], policies: list) -> None:
@@ -465,8 +466,17 @@ def _read_parquet(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
 
 BYTES_PER_EPISODE = 48
 """Memory the driving process holds per episode, whatever the number of policies: the seeds
-(4 bytes) and, while summarising, one column of one policy with numpy's temporary copies for the
-percentiles. Shards are bounded on their own (``shard_size`` episodes each)."""
+(4 bytes) and, while summarising, the summary columns of one policy (12 of them, 8 bytes or
+1 byte each) and numpy's temporary copies for the percentiles; measured as the slope of peak
+memory against episodes. Shards are counted apart."""
+
+SHARD_BYTES_PER_EPISODE_AND_POLICY = 1_200
+"""Memory a running shard holds per episode and policy (its choices, scores, CSV text and the
+bytes it returns; measured: 1.1 kB at 100,000-episode shards)."""
+
+WORKER_BASE_BYTES = 320 * 2**20
+"""Memory of one worker process before its shard (Python, numpy, the policies; with the SB3
+agents, torch): measured 120–310 MB."""
 
 DISK_BYTES_PER_EPISODE_AND_POLICY = 2 * 320
 """Disk a study needs per episode and policy while it writes: about 230 bytes of CSV and 90 of
@@ -499,13 +509,22 @@ def _free_disk(path: Path) -> int | None:
 
 
 def _check_resources(args: StudyArgs, n_policies: int) -> None:
-    """Refuse, before any episode runs, a study that would not fit in memory or on disk."""
-    need = args.episodes * BYTES_PER_EPISODE
+    """Refuse, before any episode runs, a study that would not fit in memory or on disk: the
+    driver's share (:data:`BYTES_PER_EPISODE`) plus, on this machine, each running shard's
+    (:data:`SHARD_BYTES_PER_EPISODE_AND_POLICY`, and :data:`WORKER_BASE_BYTES` per worker
+    process). Ray tasks run elsewhere or within Ray's own memory management: not counted."""
+    shard = min(args.shard_size, args.episodes) * max(1, n_policies)
+    shard *= SHARD_BYTES_PER_EPISODE_AND_POLICY
+    local = 1 if args.ray is not None else args.workers
+    need = args.episodes * BYTES_PER_EPISODE + local * shard
+    if args.ray is None and args.workers > 1:
+        need += args.workers * WORKER_BASE_BYTES
     free = _available_memory()
     if free is not None and need > 0.8 * free:
         raise ValueError(
-            f"episodes: {args.episodes} episodes need about {need / 2**30:.1f} GiB of memory, "
-            f"and {free / 2**30:.1f} GiB are free; run fewer episodes"
+            f"episodes: {args.episodes} episodes in shards of {args.shard_size} with "
+            f"{local} process(es) need about {need / 2**30:.1f} GiB of memory, and "
+            f"{free / 2**30:.1f} GiB are free; run fewer episodes, smaller shards or fewer workers"
         )
     disk = args.episodes * max(1, n_policies) * DISK_BYTES_PER_EPISODE_AND_POLICY
     free = _free_disk(Path(args.out))

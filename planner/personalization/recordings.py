@@ -683,6 +683,10 @@ def _read_one(
                 result.keep(record, names)
             else:
                 result.reject(probs, room=MAX_KEPT_PROBLEMS - len(result.row_problems))
+    if stream.failed:  # not CSV part-way: the file is refused whole, as if read at once
+        kept = result.problems
+        result = _FileResult()
+        result.problems = kept
     return result
 
 

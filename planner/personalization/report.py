@@ -75,8 +75,14 @@ def _records(report: dict) -> list[str]:
         lines.append("")
         listed = r["rejected_lines"][:MAX_LISTED_PROBLEMS]
         lines += ["```", *listed, "```"]
-        if len(r["rejected_lines"]) > len(listed):
-            lines.append(f"({len(r['rejected_lines']) - len(listed)} more in report.json)")
+        total = r.get("rejected_problems", len(r["rejected_lines"]))
+        if total > len(listed):
+            in_json = len(r["rejected_lines"]) - len(listed)
+            lines.append(
+                f"({total - len(listed)} more problems: the next {in_json} in report.json)"
+                if in_json < total - len(listed)
+                else f"({in_json} more in report.json)"
+            )
         lines.append("")
     if set(r["range_source"]) - {"given"}:
         lines += [

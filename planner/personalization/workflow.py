@@ -183,6 +183,8 @@ class _Run:
             | {
                 "drivers": sorted(set(self.records.driver)),
                 "rejected_lines": [str(p) for p in self.records.rejected],
+                # rejected_lines keeps the first MAX_KEPT_PROBLEMS; this counts them all
+                "rejected_problems": sum(self.records.rejection_reasons().values()),
             },
             "split": {
                 "train": len(sp.train),

@@ -1,0 +1,155 @@
+"""What work spread over processes needs: thread budgets, and no orphans when the driver stops.
+
+- :func:`limit_threads` / :func:`threads_limited`: BLAS, OpenMP and torch threads of this
+  process. The study runs its shards with the same budget in every executor, because torch's
+  float32 results depend on its thread count: the same shard on 1 and 2 threads can differ in
+  the last bits, and outputs must not depend on where a shard ran.
+- :func:`worker_init`: the first thing a worker process runs: its thread budget, and (Linux)
+  ``PR_SET_PDEATHSIG``, so the kernel ends it when its parent dies, however that happens.
+- :func:`sigterm_as_exit`: while the driver waits for workers, SIGTERM raises ``SystemExit``
+  (status 143) instead of ending the process at once, so the executors' cleanup stops the
+  workers and the output is left as it was.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import signal
+import sys
+import threading
+from collections.abc import Iterator
+
+__all__ = [
+    "RAY_INSTALL_HINT",
+    "limit_threads",
+    "threads_limited",
+    "worker_init",
+    "sigterm_as_exit",
+    "start_ray",
+]
+
+RAY_INSTALL_HINT = "--ray needs Ray: pip install -e '.[ray]' (or pip install ray)"
+
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def limit_threads(threads: int) -> None:
+    """Give this process ``threads`` BLAS/OpenMP threads (and torch, now or once imported).
+
+    The environment variables reach libraries imported later (torch reads ``OMP_NUM_THREADS``
+    at import); threadpoolctl changes the ones already loaded.
+    """
+    for name in _THREAD_VARIABLES:
+        os.environ[name] = str(threads)
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(threads)
+    except Exception:  # no threadpoolctl or nothing it can limit: the variables still apply
+        pass
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(threads)
+
+
+@contextlib.contextmanager
+def threads_limited(threads: int) -> Iterator[None]:
+    """:func:`limit_threads` for the block, then the previous settings back (this process)."""
+    saved_env = {name: os.environ.get(name) for name in _THREAD_VARIABLES}
+    torch = sys.modules.get("torch")
+    saved_torch = torch.get_num_threads() if torch is not None else None
+    try:
+        from threadpoolctl import threadpool_limits
+
+        limiter = threadpool_limits(threads)
+    except Exception:
+        limiter = None
+    limit_threads(threads)
+    try:
+        yield
+    finally:
+        if limiter is not None:
+            limiter.restore_original_limits()
+        for name, value in saved_env.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+        torch = sys.modules.get("torch")
+        if torch is not None:
+            torch.set_num_threads(saved_torch or os.cpu_count() or 1)
+
+
+def _die_with_parent() -> None:
+    """Ask the kernel (Linux) to SIGKILL this process when its parent thread exits."""
+    if not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
+
+
+def worker_init(threads: int) -> None:
+    """First call in a worker process: its thread budget, and death with its parent."""
+    _die_with_parent()
+    limit_threads(threads)
+
+
+@contextlib.contextmanager
+def sigterm_as_exit() -> Iterator[None]:
+    """SIGTERM raises ``SystemExit(143)`` in the main thread for the block (module notes);
+    elsewhere (another thread, no signal support) the block runs unchanged."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):  # noqa: ARG001 - the signal module's signature
+        raise SystemExit(128 + signal.SIGTERM)
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def start_ray(address: str, cpus: int) -> bool:
+    """Connect to Ray, or start it, for ``--ray ADDRESS`` (an empty address: the cluster in
+    ``RAY_ADDRESS``, else always a new local instance of ``cpus`` CPUs with this process's
+    import path; never a cluster that merely runs on this machine, which Ray's own
+    ``address=None`` would join). True if this call started Ray (the caller then shuts it down).
+    ``ValueError`` with one line when Ray is missing or the cluster cannot be used."""
+    try:
+        import ray
+    except ImportError:
+        raise ValueError(RAY_INSTALL_HINT) from None
+    if ray.is_initialized():
+        return False
+    kwargs = {"include_dashboard": False, "log_to_driver": False, "logging_level": logging.ERROR}
+    if address:
+        kwargs["address"] = address
+    elif not os.environ.get("RAY_ADDRESS"):
+        # "local": a new instance even when a `ray start` cluster runs on this machine (which
+        # address=None would join), with this process's import path, so a module:attribute
+        # policy imports in the tasks as in worker processes. (On a cluster, ship your code
+        # with Ray's runtime_env or install it on the nodes.)
+        path = os.pathsep.join(p for p in sys.path if p and os.path.isdir(p))
+        kwargs |= {"address": "local", "num_cpus": cpus,
+                   "runtime_env": {"env_vars": {"PYTHONPATH": path}}}  # fmt: skip
+    try:
+        ray.init(**kwargs)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        if "ray[client]" in str(exc) or "Ray Client requires" in str(exc):
+            raise ValueError(
+                f"--ray {address}: Ray Client needs pip install 'ray[client]'"
+            ) from None
+        raise ValueError(f"--ray: cannot use the Ray cluster at {address!r} ({exc})") from None
+    return True
