@@ -101,7 +101,7 @@ class ShardOutput:
         columns: ``.npz`` bytes with ``"<j>/<column>"`` arrays (j: policy position), the
             :data:`SUMMARY_COLUMNS` of every policy.
         rows: per policy (same order), the shard's episode records: ``episodes.csv`` rows
-            (UTF-8, no header) or one Parquet file's bytes (:data:`PARQUET_SCHEMA`).
+            (UTF-8, no header) or one Parquet file's bytes (:func:`parquet_schema`).
         seconds: wall time of the shard in the process that ran it.
     """
 
@@ -216,7 +216,7 @@ def _prefixes(job: ShardJob, X: np.ndarray) -> list[str]:
             X[:, 0].tolist(),
             X[:, 1].tolist(),
             X[:, 2].tolist(),
-        )  # fmt: skip
+        )
     ]
 
 

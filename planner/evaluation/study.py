@@ -2,12 +2,14 @@
 
 ``lc-planner benchmark`` calls :func:`run_study`. The study draws ``episodes`` scenarios from a
 ``LaneChange-v0`` traffic source, one seed per episode, and runs every policy on exactly those
-scenarios in one episode loop:
+scenarios. The episodes are cut into shards of consecutive episodes
+(:mod:`planner.evaluation.shards`), run here, in worker processes or as Ray tasks
+(:mod:`planner.evaluation.executors`), written to disk as they arrive and merged in shard
+order, so the outputs are the same wherever the shards ran (``docs/cluster.md``):
 
 - ``synthetic`` traffic (the paper's Monte Carlo study, default): scenarios are pure functions of
   their seeds (:func:`lc_env.scenarios.synthetic.sample_synthetic`, the environment's own
-  sampler), so all scenarios are drawn first and each policy answers them in one batch. Each
-  policy is a pure function of the scenario, so batching changes no result.
+  sampler), so a shard's scenarios are drawn first and each policy answers them in one batch.
 - ``highway`` traffic: one environment is reset per episode, every policy plans on that
   scenario, and :meth:`lc_env.env.LaneChangeEnv.evaluate` scores each plan on the same live
   scene (collisions by the environment's ``safety_check``).
@@ -19,7 +21,8 @@ like a vectorised environment's observation). Each policy is scored against *its
 limit, and the limit-violation rate is reported against all three profiles.
 
 Outputs under ``out`` (the directory is replaced atomically; a failed run leaves the previous one):
-``episodes.csv`` (one row per episode and policy), ``summary.json`` (top-level key ``policies``;
+``episodes.csv`` (one row per episode and policy; ``episodes.parquet`` with ``records="parquet"``),
+``summary.json`` (top-level key ``policies``;
 deterministic for a given seed), ``summary.md``, ``run.json`` (timing, versions, skipped
 policies) and the figures ``fig5_monte_carlo.png`` and ``fig4_representative_case.png``.
 """
@@ -245,8 +248,8 @@ class _Spool:
     """The shards' outputs on disk, inside the result's temporary directory, until merged.
 
     Shards arrive in any order; each is written under its own number and read back in shard
-    order, so the merge is the same whichever executor ran them. One column of one policy is
-    in memory at a time (:data:`BYTES_PER_EPISODE`).
+    order, so the merge is the same whichever executor ran them. The summary columns of one
+    policy are in memory at a time (:data:`BYTES_PER_EPISODE`).
     """
 
     def __init__(self, directory: Path, n_shards: int, n_policies: int) -> None:
@@ -322,7 +325,7 @@ def _jobs(args: StudyArgs, policies: list[Policy]) -> list[ShardJob]:
             args.safety_check,
             args.records,
             args.family,
-        )  # fmt: skip
+        )
         for k, (a, b) in enumerate(plan_shards(args.episodes, args.shard_size))
     ]
 
