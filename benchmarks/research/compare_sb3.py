@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import json
 import os
-import statistics
 from dataclasses import dataclass
 
 from lc_env.profiles import PROFILES
@@ -121,26 +120,11 @@ def run_study(
 
 
 def markdown(rows: list[dict]) -> str:
-    """One line per variant: mean |S_x − S_x*| (m) and reward gap per profile, and wall time."""
-    profiles = [p for p in PROFILES if any(r["profile"] == p for r in rows)]
-    variants = list(dict.fromkeys(r["variant"] for r in rows))
-    head = "| variant | " + " | ".join(f"{p}: mean \\|ΔS_x\\| m / regret" for p in profiles)
-    head += " | train time s (mean) |\n|---|" + "---|" * (len(profiles) + 1) + "\n"
-    lines = []
-    for v in variants:
-        cells = []
-        times = []
-        for p in profiles:
-            sel = [r for r in rows if r["variant"] == v and r["profile"] == p]
-            times += [r["train_time_s"] for r in sel]
-            if sel:
-                err = statistics.mean(r["mean_abs_sx_error"] for r in sel)
-                reg = statistics.mean(r["mean_regret"] for r in sel)
-                cells.append(f"{err:.2f} / {reg:.4f}")
-            else:
-                cells.append("–")
-        lines.append(f"| {v} | " + " | ".join(cells) + f" | {statistics.mean(times):.0f} |")
-    return head + "\n".join(lines) + "\n"
+    """One line per variant: mean |S_x − S_x*| (m) and reward gap per profile, and wall time
+    (the table of :func:`planner.agents.sweep.comparison_table`)."""
+    from planner.agents.sweep import comparison_table
+
+    return comparison_table(rows, "variant", "variant")
 
 
 def render(rows: list[dict]) -> str:

@@ -43,7 +43,7 @@ from planner.parallel import (
     worker_init,
 )
 
-__all__ = ["SweepResult", "run_sweep", "sweep_table"]
+__all__ = ["SweepResult", "comparison_table", "run_sweep", "sweep_table"]
 
 
 @dataclass
@@ -184,21 +184,25 @@ def _collect(ray: Any, pending: dict) -> Iterator[dict[str, Any]]:
                 yield _failed_row(name, args, why)
 
 
-def sweep_table(rows: list[dict[str, Any]]) -> str:
-    """The comparison table as Markdown: per algorithm, mean |S_x − S_x*| (m) and regret per
-    profile over its finished seeds, and mean training time; then the failed runs and why."""
-    ok = [r for r in rows if r["status"] == "ok"]
+def comparison_table(
+    rows: list[dict[str, Any]], key: str = "algo", label: str = "algorithm"
+) -> str:
+    """The agents' comparison table as Markdown: one line per value of ``row[key]``, with the
+    mean |S_x − S_x*| (m) and regret per profile over its finished runs and the mean training
+    time. Rows with a ``status`` (a sweep's) add a "runs ok" column and a list of the failed
+    runs and why; rows without one (``benchmarks/research/compare_sb3.py``'s) are all finished.
+    """
+    swept = any("status" in r for r in rows)
+    ok = [r for r in rows if r.get("status", "ok") == "ok"]
     profiles = [p for p in PROFILES if any(r["profile"] == p for r in rows)]
-    variants = list(dict.fromkeys(r["algo"] for r in rows))
-    lines = [
-        "| algorithm | " + " | ".join(f"{p}: mean \\|ΔS_x\\| m / regret" for p in profiles)
-        + " | train time s (mean) | runs ok |",
-        "|---|" + "---|" * (len(profiles) + 2),
-    ]  # fmt: skip
+    variants = list(dict.fromkeys(r[key] for r in rows))
+    head = f"| {label} | " + " | ".join(f"{p}: mean \\|ΔS_x\\| m / regret" for p in profiles)
+    head += " | train time s (mean) |" + (" runs ok |" if swept else "")
+    lines = [head, "|---|" + "---|" * (len(profiles) + 1 + swept)]
     for v in variants:
         cells, times = [], []
         for p in profiles:
-            sel = [r for r in ok if r["algo"] == v and r["profile"] == p]
+            sel = [r for r in ok if r[key] == v and r["profile"] == p]
             times += [r["train_time_s"] for r in sel]
             if sel:
                 err = statistics.mean(r["mean_abs_sx_error"] for r in sel)
@@ -206,15 +210,22 @@ def sweep_table(rows: list[dict[str, Any]]) -> str:
                 cells.append(f"{err:.2f} / {reg:.4f}")
             else:
                 cells.append("–")
-        n_ok = sum(1 for r in ok if r["algo"] == v)
-        n_all = sum(1 for r in rows if r["algo"] == v)
         t = f"{statistics.mean(times):.0f}" if times else "–"
-        lines.append(f"| {v} | " + " | ".join(cells) + f" | {t} | {n_ok}/{n_all} |")
-    failed = [r for r in rows if r["status"] != "ok"]
+        line = f"| {v} | " + " | ".join(cells) + f" | {t} |"
+        if swept:
+            n_ok = sum(1 for r in ok if r[key] == v)
+            line += f" {n_ok}/{sum(1 for r in rows if r[key] == v)} |"
+        lines.append(line)
+    failed = [r for r in rows if r.get("status", "ok") != "ok"]
     if failed:
         lines += ["", "Failed runs:", ""]
         lines += [f"- `{r['name']}`: {r['error']}" for r in failed]
     return "\n".join(lines) + "\n"
+
+
+def sweep_table(rows: list[dict[str, Any]]) -> str:
+    """A sweep's ``table.md``: :func:`comparison_table` by algorithm."""
+    return comparison_table(rows, "algo", "algorithm")
 
 
 def run_sweep(args: SweepArgs) -> SweepResult:
