@@ -183,16 +183,20 @@ def interior_jerk_magnitude(
     return 12.0 * sy_a * v**3 / sx_a**3
 
 
+def _scaled(c: float, k: int, sx: object, speed: object, sy: object) -> np.ndarray:
+    """c S_y V^k / S_x^k, validated: every constant-speed figure of a family has this form."""
+    sx_a = require_positive("sx", sx)
+    v = require_positive("speed", speed)
+    sy_a = require_positive("sy", sy)
+    return c * sy_a * v**k / sx_a**k
+
+
 def peak_lateral_jerk(
     sx: object, speed: object, sy: object = DEFAULT_LANE_WIDTH, *, family: str | Family = "cubic"
 ) -> np.ndarray:
     """Peak |lateral jerk|, m/s³, at constant ``speed``: 60 S_y V³ / S_x³ for the quintic (at its
     ends), the interior 12 S_y V³ / S_x³ for the cubic (whose ends are impulses)."""
-    fam = _family(family)
-    sx_a = require_positive("sx", sx)
-    v = require_positive("speed", speed)
-    sy_a = require_positive("sy", sy)
-    return fam.peak_jerk * sy_a * v**3 / sx_a**3
+    return _scaled(_family(family).peak_jerk, 3, sx, speed, sy)
 
 
 def rms_lateral_jerk(
@@ -200,11 +204,7 @@ def rms_lateral_jerk(
 ) -> np.ndarray:
     """RMS lateral jerk over the lane change (in time, at constant ``speed``), m/s³: 12√5 S_y V³
     / S_x³ for the quintic, 12 S_y V³ / S_x³ inside the cubic (impulses excluded)."""
-    fam = _family(family)
-    sx_a = require_positive("sx", sx)
-    v = require_positive("speed", speed)
-    sy_a = require_positive("sy", sy)
-    return fam.rms_jerk * sy_a * v**3 / sx_a**3
+    return _scaled(_family(family).rms_jerk, 3, sx, speed, sy)
 
 
 def rms_lateral_accel(
@@ -212,11 +212,7 @@ def rms_lateral_accel(
 ) -> np.ndarray:
     """RMS a_y over the lane change (in time, at constant ``speed``), m/s²: 2√3 S_y V² / S_x²
     for the cubic, √(120/7) S_y V² / S_x² for the quintic."""
-    fam = _family(family)
-    sx_a = require_positive("sx", sx)
-    v = require_positive("speed", speed)
-    sy_a = require_positive("sy", sy)
-    return fam.rms_accel * sy_a * v**2 / sx_a**2
+    return _scaled(_family(family).rms_accel, 2, sx, speed, sy)
 
 
 def peak_lateral_accel(

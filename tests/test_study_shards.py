@@ -13,6 +13,7 @@ from planner.evaluation.config import StudyArgs
 from planner.evaluation.executors import ShardError
 from planner.evaluation.shards import plan_shards
 from planner.evaluation.study import episode_seeds, read_episodes, run_study
+from tests.study_helpers import child_pids
 
 POLICIES = ("oracle-comfort", "always-longest", "benchmark-2", "planner-pmobi",
             "tests.study_helpers:ConstantPolicy@mobility")  # fmt: skip
@@ -224,19 +225,6 @@ def test_torch_policies_give_identical_outputs_in_every_executor(tmp_path):
     _same_outputs(tmp_path / "one", tmp_path / "two")
 
 
-def _children_of(pid: int) -> list[int]:
-    out = []
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
-                out.append(int(d.name))
-        except (OSError, ValueError, IndexError):
-            continue  # it exited meanwhile
-    return out
-
-
 def _alive(pid: int) -> bool:
     try:
         state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
@@ -260,8 +248,7 @@ def test_sigterm_to_the_driver_stops_its_workers_and_keeps_the_output(tmp_path):
     deadline = time.monotonic() + 120
     workers: list[int] = []
     while time.monotonic() < deadline and len(workers) < 2:
-        workers = [p for p in _children_of(proc.pid)
-                   if "spawn_main" in Path(f"/proc/{p}/cmdline").read_text(errors="replace")]  # fmt: skip
+        workers = child_pids(proc.pid, "spawn_main")
         time.sleep(0.2)
     assert len(workers) == 2, "the study did not start its workers"
     time.sleep(1.0)  # into the shards

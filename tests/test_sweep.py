@@ -17,6 +17,7 @@ import planner  # noqa: E402
 from planner.agents.config import SweepArgs  # noqa: E402
 from planner.agents.sweep import run_sweep  # noqa: E402
 from planner.cli import main  # noqa: E402
+from tests.study_helpers import child_pids  # noqa: E402
 
 TINY = dict(algos=("td3",), profiles=("comfort",), seeds=(0, 1), timesteps=300, eval_freq=150,
             eval_episodes=20, progress=False)  # fmt: skip
@@ -44,22 +45,6 @@ def test_a_sweep_in_two_workers_writes_one_agent_per_run_and_a_table(tmp_path):
     assert rows[0]["seed"] == 0 and rows[1]["seed"] == 1
 
 
-def _run_processes(pid: int) -> list[int]:
-    """The sweep's run processes (spawned children that are not the resource tracker)."""
-    out = []
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:  # a process may exit while it is read
-            ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
-            cmdline = (d / "cmdline").read_text(errors="replace")
-        except (OSError, ValueError, IndexError):
-            continue
-        if ppid == pid and "multiprocessing.spawn" in cmdline and "resource_tracker" not in cmdline:
-            out.append(int(d.name))
-    return out
-
-
 @pytest.mark.slow
 def test_a_run_whose_process_dies_is_reported_and_the_others_finish(tmp_path):
     out = tmp_path / "s"
@@ -70,7 +55,7 @@ def test_a_run_whose_process_dies_is_reported_and_the_others_finish(tmp_path):
     deadline = time.monotonic() + 60
     workers: list[int] = []
     while len(workers) < 2 and time.monotonic() < deadline:
-        workers = _run_processes(proc.pid)
+        workers = child_pids(proc.pid, "multiprocessing.spawn", "resource_tracker")
         time.sleep(0.1)
     assert len(workers) == 2, "the sweep did not start two run processes"
     os.kill(workers[0], signal.SIGKILL)  # one of the two runs, whichever it is
