@@ -40,6 +40,7 @@ from lc_env.constants import (
     SX_BOUNDS,
     mps_to_kmh,
 )
+from lc_env.families import FAMILIES
 from lc_env.profiles import PROFILES, profile_limit
 from lc_env.validation import as_float_array, require_choice, require_int
 from planner.columns import ScenarioColumns
@@ -111,6 +112,8 @@ class Dataset(ScenarioColumns):
         X: (N, 3) float64, columns speed (m/s), sx_min (m), sx_max (m).
         y: (N,) float64, S_x* (m).
         feasible: (N,) bool, whether ``a_lim`` can be met inside [sx_min, sx_max].
+        family: the trajectory family whose optimum the labels are (``"cubic"``, the paper's,
+            or ``"quintic"``; :mod:`lc_env.families`).
     """
 
     profile: str
@@ -119,6 +122,7 @@ class Dataset(ScenarioColumns):
     X: np.ndarray
     y: np.ndarray
     feasible: np.ndarray
+    family: str = "cubic"
 
     def __post_init__(self) -> None:
         if self.X.ndim != 2 or self.X.shape[1] != 3:
@@ -140,6 +144,7 @@ class Dataset(ScenarioColumns):
             self.X[index].copy(),
             self.y[index].copy(),
             self.feasible[index].copy(),
+            self.family,
         )
 
     def split(
@@ -182,7 +187,7 @@ class Dataset(ScenarioColumns):
         """Write the dataset to ``path`` as CSV with a header, atomically."""
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow(self.COLUMNS)
+        writer.writerow((*self.COLUMNS, "family"))  # family: optional on reading
         for (v, lo, hi), ys, ok in zip(self.X.tolist(), self.y.tolist(), self.feasible.tolist()):
             writer.writerow(
                 [
@@ -195,6 +200,7 @@ class Dataset(ScenarioColumns):
                     self.profile,
                     repr(self.a_lim),
                     repr(self.lane_width),
+                    self.family,
                 ]
             )
         atomic_write_text(path, buf.getvalue())
@@ -223,6 +229,10 @@ class Dataset(ScenarioColumns):
                 raise ValueError(f"{path}: column {name}: {exc}") from None
 
         X = np.column_stack([column("speed_mps"), column("sx_min"), column("sx_max")])
+        families = {r.get("family") or "cubic" for r in rows}  # files before 0.3 have none
+        if len(families) != 1 or not families <= set(FAMILIES):
+            raise ValueError(f"{path}: column family: expected one of {', '.join(FAMILIES)}, "
+                             f"found {sorted(families)}")  # fmt: skip
         return cls(
             profile=profiles.pop(),
             a_lim=float(column("a_lim")[0]),
@@ -230,6 +240,7 @@ class Dataset(ScenarioColumns):
             X=X,
             y=column("sx_star"),
             feasible=column("feasible").astype(bool),
+            family=families.pop(),
         )
 
 
@@ -305,6 +316,7 @@ def make_dataset(
     *,
     lane_width: float = DEFAULT_LANE_WIDTH,
     marginals: BetaMarginals | None = None,
+    family: str = "cubic",
 ) -> Dataset:
     """Build one of the three datasets, labelled with the closed-form oracle.
 
@@ -315,8 +327,12 @@ def make_dataset(
         seed: seeds the LHS draw (or the baseline subset).
         lane_width: S_y, m.
         marginals: override the Beta marginals of an LHS profile.
+        family: label with the optimum of this trajectory family (``"cubic"``, the paper's, or
+            ``"quintic"``, whose S_x* is √((10/√3)/6) ≈ 0.981 times the cubic's where the limit
+            binds inside the range).
     """
     require_choice("profile", profile, PROFILES)
+    require_choice("family", family, tuple(FAMILIES))
     if n is not None:
         n = require_int("n", n, minimum=1, maximum=MAX_ROWS)
     seed = require_int("seed", seed, minimum=0)
@@ -333,8 +349,10 @@ def make_dataset(
     else:
         m = marginals if marginals is not None else SAMPLING_MARGINALS[profile]
         X = lhs_scenarios(m, DEFAULT_SIZES[profile] if n is None else n, seed)
-    y, feasible = optimal_sx_with_feasibility(X[:, 0], X[:, 1], X[:, 2], a_lim, lane_width)
-    return Dataset(profile, a_lim, float(lane_width), X, y, feasible)
+    y, feasible = optimal_sx_with_feasibility(
+        X[:, 0], X[:, 1], X[:, 2], a_lim, lane_width, family=family
+    )
+    return Dataset(profile, a_lim, float(lane_width), X, y, feasible, family)
 
 
 def splits_from_source(source: Mapping[str, Any]) -> tuple[Dataset, Dataset, Dataset]:
@@ -349,6 +367,7 @@ def splits_from_source(source: Mapping[str, Any]) -> tuple[Dataset, Dataset, Dat
         n=source.get("n"),
         seed=int(source.get("seed", 0)),
         lane_width=float(source.get("lane_width", DEFAULT_LANE_WIDTH)),
+        family=source.get("family", "cubic"),
     )
     return ds.split(int(source.get("split_seed", 0)))
 

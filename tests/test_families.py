@@ -11,6 +11,7 @@ from scipy.integrate import simpson
 
 from lc_env.families import FAMILIES, family
 from lc_env.optimum import optimal_sx, optimal_sx_one
+from lc_env.profiles import profile_limit
 from lc_env.scoring import score, score_one
 from lc_env.trajectory import (
     coefficients,
@@ -251,3 +252,56 @@ def test_the_study_scores_either_family_on_the_same_scenarios(tmp_path):
     same = c["benchmark-2"]["sx"] == q["benchmark-2"]["sx"]
     assert np.all(q["benchmark-2"]["peak_lateral_accel"][same]
                   < c["benchmark-2"]["peak_lateral_accel"][same])  # fmt: skip
+
+
+# ---------------------------------------------------------------- datasets and training
+
+
+def test_datasets_label_with_the_family_optimum(tmp_path):
+    from planner.datasets import Dataset, make_dataset
+
+    cubic = make_dataset("comfort", n=300, seed=4)
+    quintic = make_dataset("comfort", n=300, seed=4, family="quintic")
+    assert cubic.family == "cubic" and quintic.family == "quintic"
+    np.testing.assert_array_equal(cubic.X, quintic.X)
+    a = profile_limit("comfort")
+    np.testing.assert_array_equal(
+        quintic.y, optimal_sx(*quintic.X.T, a, 3.5, family="quintic"))  # fmt: skip
+    lo, hi = cubic.X[:, 1], cubic.X[:, 2]
+    free = (cubic.y > lo) & (cubic.y < hi) & (quintic.y > lo) & (quintic.y < hi)
+    assert free.sum() > 50
+    np.testing.assert_allclose(quintic.y[free] / cubic.y[free],
+                               math.sqrt((10 / math.sqrt(3)) / 6), rtol=1e-12)  # fmt: skip
+    # The family survives the CSV and the split; a CSV without the column is the cubic's.
+    path = tmp_path / "q.csv"
+    quintic.to_csv(path)
+    back = Dataset.from_csv(path)
+    assert back.family == "quintic" and all(s.family == "quintic" for s in back.split(0))
+    np.testing.assert_array_equal(back.y, quintic.y)
+    lines = path.read_text().splitlines()
+    old = tmp_path / "old.csv"
+    old.write_text("\n".join(line.rsplit(",", 1)[0] for line in lines) + "\n")
+    assert Dataset.from_csv(old).family == "cubic"
+    with pytest.raises(ValueError, match="family"):
+        make_dataset("comfort", n=10, family="septic")
+
+
+def test_train_family_is_recorded_and_checked(tmp_path, capsys):
+    from planner.catalog import load
+    from planner.cli import main
+    from planner.training import DataSpec
+
+    assert "family" not in DataSpec().source("comfort")  # earlier artifacts still match
+    assert DataSpec(family="quintic").source("comfort")["family"] == "quintic"
+    with pytest.raises(ValueError, match="family"):
+        DataSpec(family="Quintic")
+    argv = ["train", "--models", "benchmark-2", "--family", "quintic", "--n-comfort", "200",
+            "--max-epochs", "3", "--out", str(tmp_path / "m"), "--no-progress"]  # fmt: skip
+    assert main(argv) == 0
+    planner = load(tmp_path / "m" / "benchmark-2")
+    assert planner.metadata["source"]["family"] == "quintic"
+    assert "--family quintic" in planner.metadata["reproduce"]
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_:
+        main(["train", "--models", "benchmark-2", "--family", "septic"])
+    assert exit_.value.code == 2 and "--family" in capsys.readouterr().err

@@ -23,6 +23,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="rows per LHS dataset (default: planner.datasets.DEFAULT_SIZES)",
     )
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--family",
+        choices=("cubic", "quintic"),
+        default="cubic",
+        help="label with this trajectory family's optimum (default: %(default)s, the paper's)",
+    )
     p.set_defaults(func=run)
 
 
@@ -43,7 +49,9 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         claim_output("--plot", args.plot, "file")
     sets = {
-        p: make_dataset(p, n=None if p == "baseline" else args.n, seed=args.seed)
+        p: make_dataset(
+            p, n=None if p == "baseline" else args.n, seed=args.seed, family=args.family
+        )
         for p in args.profiles
     }
     for name, ds in sets.items():

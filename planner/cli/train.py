@@ -79,6 +79,15 @@ def register(sub: argparse._SubParsersAction) -> None:
             "data) instead of training it; its backbone and B head are kept bit for bit"
         ),
     )
+    p.add_argument(
+        "--family",
+        choices=("cubic", "quintic"),
+        default="cubic",
+        help=(
+            "trajectory family whose optimum labels the data (default: %(default)s, the "
+            "paper's); the planner then plans that family's S_x*"
+        ),
+    )
     p.add_argument("--huber-delta", type=float, default=None, help="Huber delta (default: 1.0)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default: 1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -113,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
         n_mobility=args.n_mobility,
         data_seed=args.data_seed,
         split_seed=args.split_seed,
+        family=args.family,
     )
     gate_config = GateConfig(label_rows=args.label_rows)
     stage1 = None
@@ -166,6 +176,8 @@ def _reproduce_command(args: argparse.Namespace, name: str) -> str:
         parts += ["--residual-hidden", *(str(w) for w in args.residual_hidden)]
     if args.label_rows != "personal":
         parts += ["--label-rows", args.label_rows]
+    if args.family != "cubic":
+        parts += ["--family", args.family]
     for flag in ("max_epochs", "patience", "huber_delta", "n_comfort", "n_mobility", "n_baseline"):
         v = getattr(args, flag)
         if v is not None:

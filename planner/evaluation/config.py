@@ -15,10 +15,22 @@ from lc_env.validation import require_choice, require_float, require_int
 from planner.arguments import arg
 from planner.catalog import SHIPPED, shipped_names
 
-__all__ = ["ORACLES", "TRIVIAL", "DEFAULT_POLICIES", "own_profile", "StudyArgs"]
+__all__ = [
+    "ORACLES",
+    "REACTIVE_POLICIES",
+    "TRIVIAL",
+    "DEFAULT_POLICIES",
+    "own_profile",
+    "StudyArgs",
+]
 
 ORACLES = tuple(f"oracle-{p}" for p in PROFILES)
 """The closed-form optimum of each profile, as study policies."""
+
+REACTIVE_POLICIES = ("commonroad-reactive", *(f"commonroad-reactive-{p}" for p in PROFILES))
+"""The CommonRoad reactive planner (opt-in, ``commonroad`` extra;
+:mod:`planner.evaluation.commonroad_reactive`): its own constraints, then each profile's
+lateral-acceleration limit."""
 
 TRIVIAL = MappingProxyType({"always-longest": "comfort", "always-shortest": "mobility"})
 """Policies that do nothing clever, and the profile each is scored against by default:
@@ -44,6 +56,8 @@ def own_profile(name: str) -> str | None:
         return name.removeprefix("oracle-")
     if name in TRIVIAL:
         return TRIVIAL[name]
+    if name in REACTIVE_POLICIES:
+        return name.removeprefix("commonroad-reactive").removeprefix("-") or "baseline"
     return SHIPPED[name].profile if name in SHIPPED else None
 
 

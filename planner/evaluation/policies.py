@@ -27,7 +27,13 @@ import numpy as np
 from lc_env.actions import action_to_sx
 from lc_env.profiles import PROFILES, profile_limit
 from planner.catalog import SHIPPED, load_pretrained
-from planner.evaluation.config import DEFAULT_POLICIES, ORACLES, TRIVIAL, own_profile
+from planner.evaluation.config import (
+    DEFAULT_POLICIES,
+    ORACLES,
+    REACTIVE_POLICIES,
+    TRIVIAL,
+    own_profile,
+)
 from planner.oracle import optimal_sx
 
 __all__ = [
@@ -53,18 +59,32 @@ class Choice:
         sx: planned S_x inside [sx_min, sx_max], m.
         head: the head used ("B", "P", "single", or "" when not applicable).
         clamped: whether the raw output lay outside the range and was clamped (or clipped).
+        planned: whether the policy chose a lane change at all (None: every one); a peer
+            planner that finds no feasible trajectory has False there and NaN in ``sx``.
     """
 
     sx: np.ndarray
     head: np.ndarray
     clamped: np.ndarray
+    planned: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.planned is None:
+            object.__setattr__(self, "planned", np.ones(len(self.sx), dtype=bool))
 
 
 class Policy:
-    """A named policy serving one profile; :meth:`choose` maps scenarios (N, 3) to a Choice."""
+    """A named policy serving one profile; :meth:`choose` maps scenarios (N, 3) to a Choice.
+
+    ``family`` is the trajectory family its lane changes are scored as (None: the study's);
+    ``needs_traffic`` asks the highway shard to pass each scenario's surrounding vehicles to
+    ``choose(X, vehicles=[...])``.
+    """
 
     name: str
     profile: str
+    family: str | None = None
+    needs_traffic: bool = False
 
     def choose(self, X: np.ndarray) -> Choice:  # pragma: no cover - interface
         raise NotImplementedError
@@ -175,6 +195,10 @@ def make_policy(
     """
     if spec in ORACLES:
         return OraclePolicy(own_profile(spec), lane_width, family)
+    if spec in REACTIVE_POLICIES:
+        from planner.evaluation.commonroad_reactive import ReactivePolicy
+
+        return ReactivePolicy(spec, lane_width)  # LookupError with the install hint if absent
     trivial, at, scored = spec.partition("@")
     if trivial in TRIVIAL:
         profile = scored if at else TRIVIAL[trivial]

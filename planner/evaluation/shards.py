@@ -42,13 +42,17 @@ CSV_COLUMNS = (
     "episode", "seed", "speed", "sx_min", "sx_max", "policy", "profile", "sx", "duration",
     "peak_lateral_accel", "meets_limit", "reward", "collision", "min_gap", "head", "clamped",
     "sx_star", "abs_sx_error", "lateral_jerk", "rms_lateral_jerk", "endpoint_accel_step",
+    "family", "planned",
 )  # fmt: skip
-"""``episodes.csv``'s columns. The last three: peak |jerk| (m/s³; the cubic's interior jerk),
-RMS jerk (m/s³) and the a_y step at each end (m/s²; the cubic's impulses, 0 for the quintic)."""
+"""``episodes.csv``'s columns. ``lateral_jerk``, ``rms_lateral_jerk``, ``endpoint_accel_step``:
+peak |jerk| (m/s³; the cubic's interior jerk), RMS jerk (m/s³) and the a_y step at each end
+(m/s²; the cubic's impulses, 0 for the quintic). ``family``: the family the row's lane change is
+scored as. ``planned``: 0 when the policy chose no lane change (a peer planner with no feasible
+trajectory); its S_x and trajectory columns are then NaN and its collision 0."""
 
 SUMMARY_COLUMNS = (
     "duration", "peak_lateral_accel", "meets_limit", "collision", "reward", "oracle_reward",
-    "abs_sx_error", "clamped", "head_p", "head_bp", "lateral_jerk", "rms_lateral_jerk",
+    "abs_sx_error", "clamped", "head_p", "head_bp", "lateral_jerk", "rms_lateral_jerk", "planned",
 )  # fmt: skip
 """Per-policy columns kept for the summary (``head_p``: the P head planned; ``head_bp``: the
 policy is a gated planner's B or P head)."""
@@ -151,57 +155,88 @@ def _synthetic(job: ShardJob, policies: list[Policy]):
 def _highway(job: ShardJob, policies: list[Policy]):
     from lc_env.env import LaneChangeEnv
 
-    env = LaneChangeEnv(traffic="highway", lane_width=job.lane_width,
-                        safety_check=job.safety_check, family=job.family)  # fmt: skip
+    # One environment per family scored: a peer planner's lane changes are quintic whatever
+    # the study's family; the same seed gives the same scenario in each (they are
+    # family-independent), so every policy sees the same traffic.
+    envs: dict[str, LaneChangeEnv] = {}
+    for fam in [job.family, *(p.family for p in policies if p.family)]:
+        if fam not in envs:
+            envs[fam] = LaneChangeEnv(traffic="highway", lane_width=job.lane_width,
+                                      safety_check=job.safety_check, family=fam)  # fmt: skip
     n = len(job.seeds)
     X = np.empty((n, 3))
-    parts = {p.name: ([], [], []) for p in policies}
+    parts = {p.name: ([], [], [], []) for p in policies}
     collisions = {p.name: np.zeros(n, dtype=bool) for p in policies}
-    gaps = {p.name: np.empty(n) for p in policies}
+    gaps = {p.name: np.full(n, np.inf) for p in policies}
     try:
         for i, s in enumerate(job.seeds.tolist()):
-            env.reset(seed=int(s))
-            sc = env.scenario
+            for env in envs.values():
+                env.reset(seed=int(s))
+            sc = envs[job.family].scenario
             X[i] = (sc.speed, sc.sx_min, sc.sx_max)
             for p in policies:
-                c = p.choose(X[i : i + 1])
-                _, info = env.evaluate(float(c.sx[0]))
-                for store, value in zip(parts[p.name], (c.sx, c.head, c.clamped)):
+                if p.needs_traffic:
+                    c = p.choose(X[i : i + 1], vehicles=[sc.vehicles])
+                else:
+                    c = p.choose(X[i : i + 1])
+                if c.planned[0]:
+                    _, info = envs[p.family or job.family].evaluate(float(c.sx[0]))
+                    collisions[p.name][i] = info["collision"]
+                    gaps[p.name][i] = info["min_gap"]
+                for store, value in zip(parts[p.name], (c.sx, c.head, c.clamped, c.planned)):
                     store.append(value[0])
-                collisions[p.name][i] = info["collision"]
-                gaps[p.name][i] = info["min_gap"]
     finally:
-        env.close()
+        for env in envs.values():
+            env.close()
     choices = {
-        name: Choice(np.array(sx, dtype=np.float64), np.array(head), np.array(cl, dtype=bool))
-        for name, (sx, head, cl) in parts.items()
+        name: Choice(
+            np.array(sx, dtype=np.float64),
+            np.array(head),
+            np.array(cl, dtype=bool),
+            np.array(ok, dtype=bool),
+        )  # fmt: skip
+        for name, (sx, head, cl, ok) in parts.items()
     }
     return X, choices, collisions, gaps
 
 
 def _score(p: Policy, X, choice: Choice, collision, gap, lane_width: float, family="cubic"):
-    speed, lo, hi = X[:, 0], X[:, 1], X[:, 2]
-    sx = np.clip(choice.sx, lo, hi)  # float32 observations can put a clamp a rounding outside
-    s = score(sx, speed, lo, hi, profile_limit(p.profile), lane_width, collision, family=family)
+    """The policy's record columns: its planned episodes scored as ``p.family`` (or the
+    study's ``family``); unplanned ones NaN in every trajectory column (CSV_COLUMNS)."""
+    family = p.family or family
+    ok = np.asarray(choice.planned, dtype=bool)
+    speed, lo, hi = X[ok, 0], X[ok, 1], X[ok, 2]
+    sx = np.clip(choice.sx[ok], lo, hi)  # float32 observations can put a clamp a rounding outside
+    s = score(sx, speed, lo, hi, profile_limit(p.profile), lane_width, collision[ok], family=family)
     head = np.asarray(choice.head).astype(str)
+    n = len(X)
+
+    def full(values, fill=np.nan) -> np.ndarray:
+        values = np.asarray(values)
+        out = np.full(n, fill, dtype=np.float64 if values.dtype.kind == "f" else values.dtype)
+        out[ok] = values
+        return out
+
     return {
-        "sx": sx,
-        "duration": s.duration,
-        "peak_lateral_accel": s.peak_lateral_accel,
-        "meets_limit": s.meets_limit,
-        "reward": s.reward,
-        "collision": np.asarray(s.collision, dtype=bool),
+        "sx": full(sx),
+        "duration": full(s.duration),
+        "peak_lateral_accel": full(s.peak_lateral_accel),
+        "meets_limit": full(s.meets_limit, False),
+        "reward": full(s.reward),
+        "collision": full(np.asarray(s.collision, dtype=bool), False),
         "min_gap": gap,
         "head": head,
         "clamped": np.asarray(choice.clamped, dtype=bool),
-        "sx_star": s.sx_star,
-        "abs_sx_error": np.abs(sx - s.sx_star),
-        "oracle_reward": s.reward + s.regret,
+        "sx_star": full(s.sx_star),
+        "abs_sx_error": full(np.abs(sx - s.sx_star)),
+        "oracle_reward": full(s.reward + s.regret),
         "head_p": head == "P",
         "head_bp": np.isin(head, ["B", "P"]),
-        "lateral_jerk": s.lateral_jerk,
-        "rms_lateral_jerk": s.rms_lateral_jerk,
-        "endpoint_accel_step": s.endpoint_accel_step,
+        "lateral_jerk": full(s.lateral_jerk),
+        "rms_lateral_jerk": full(s.rms_lateral_jerk),
+        "endpoint_accel_step": full(s.endpoint_accel_step),
+        "family": np.full(n, family),
+        "planned": ok,
     }
 
 
@@ -235,13 +270,14 @@ def _rows(prefixes: list[str], p: Policy, r: dict[str, np.ndarray]) -> bytes:
         r["meets_limit"].tolist(), r["reward"].tolist(), r["collision"].tolist(),
         r["min_gap"].tolist(), r["head"].tolist(), r["clamped"].tolist(), r["sx_star"].tolist(),
         r["abs_sx_error"].tolist(), r["lateral_jerk"].tolist(), r["rms_lateral_jerk"].tolist(),
-        r["endpoint_accel_step"].tolist(),
+        r["endpoint_accel_step"].tolist(), r["planned"].tolist(),
     )  # fmt: skip
+    family = r["family"][0] if len(r["family"]) else ""
     text = "".join(
         [
             f"{pre}{middle}{sx!r},{T!r},{pk!r},{ok:d},{rew!r},{col:d},{gap!r},{head},{cl:d},"
-            f"{star!r},{err!r},{jk!r},{rms!r},{step!r}\n"
-            for pre, sx, T, pk, ok, rew, col, gap, head, cl, star, err, jk, rms, step in cols
+            f"{star!r},{err!r},{jk!r},{rms!r},{step!r},{family},{planned:d}\n"
+            for pre, sx, T, pk, ok, rew, col, gap, head, cl, star, err, jk, rms, step, planned in cols
         ]
     )
     return text.encode("utf-8")
@@ -253,7 +289,8 @@ def parquet_schema():
 
     types = {"episode": pa.int64(), "seed": pa.int64(), "policy": pa.string(),
              "profile": pa.string(), "meets_limit": pa.bool_(), "collision": pa.bool_(),
-             "head": pa.string(), "clamped": pa.bool_()}  # fmt: skip
+             "head": pa.string(), "clamped": pa.bool_(), "family": pa.string(),
+             "planned": pa.bool_()}  # fmt: skip
     return pa.schema([(c, types.get(c, pa.float64())) for c in CSV_COLUMNS])
 
 

@@ -135,7 +135,9 @@ def _resolve_policies(args: StudyArgs) -> tuple[list[Policy], dict[str, str]]:
     return policies, skipped
 
 
-def _stats(x: np.ndarray) -> dict[str, float]:
+def _stats(x: np.ndarray) -> dict[str, float] | None:
+    if not len(x):
+        return None  # a policy that planned no episode
     p5, p50, p95 = np.percentile(x, [5, 50, 95])
     return {
         "mean": float(x.mean()),
@@ -146,27 +148,38 @@ def _stats(x: np.ndarray) -> dict[str, float]:
     }
 
 
-def _policy_summary(p: Policy, rec: dict[str, np.ndarray]) -> dict:
+def _policy_summary(p: Policy, rec: dict[str, np.ndarray], family: str = "cubic") -> dict:
+    """One policy's summary. Trajectory statistics are over the episodes it planned (all of
+    them but a peer planner's failures, counted in ``failure_rate``); collisions over all."""
+    episodes = len(rec["planned"])
+    collision_rate = float(np.mean(rec["collision"]))
+    ok = rec["planned"]
+    if not ok.all():
+        rec = {k: v[ok] for k, v in rec.items()}
     peak = rec["peak_lateral_accel"]
+
+    def mean(x: np.ndarray) -> float | None:
+        return float(np.mean(x)) if len(x) else None
+
     out = {
         "profile": p.profile,
-        "episodes": int(len(peak)),
+        "episodes": int(episodes),
+        "family": p.family or family,
+        "failure_rate": float(1.0 - len(peak) / episodes),
         "duration": _stats(rec["duration"]),
         "peak_lateral_accel": _stats(peak),
         "violation_rate": {
-            prof: float(np.mean(~within_limit(peak, PROFILE_LIMITS[prof]))) for prof in PROFILES
+            prof: mean(~within_limit(peak, PROFILE_LIMITS[prof])) for prof in PROFILES
         },
-        "own_violation_rate": float(np.mean(~rec["meets_limit"])),
+        "own_violation_rate": mean(~rec["meets_limit"]),
         # A learned planner that lands 1 cm short of S_x* "violates" by a hair; this one counts
         # only violations by more than 5 % of the limit.
-        "own_violation_rate_5pct": float(
-            np.mean(peak > 1.05 * PROFILE_LIMITS.get(p.profile, np.inf))
-        ),
-        "collision_rate": float(np.mean(rec["collision"])),
-        "mean_reward": float(rec["reward"].mean()),
-        "mean_oracle_reward": float(rec["oracle_reward"].mean()),
-        "mean_abs_sx_error": float(rec["abs_sx_error"].mean()),
-        "clamped_rate": float(np.mean(rec["clamped"])),
+        "own_violation_rate_5pct": mean(peak > 1.05 * PROFILE_LIMITS.get(p.profile, np.inf)),
+        "collision_rate": collision_rate,
+        "mean_reward": mean(rec["reward"]),
+        "mean_oracle_reward": mean(rec["oracle_reward"]),
+        "mean_abs_sx_error": mean(rec["abs_sx_error"]),
+        "clamped_rate": mean(rec["clamped"]),
         # peak |jerk| (the cubic's interior jerk; its ends are impulses) and RMS jerk, m/s³
         "lateral_jerk": _stats(rec["lateral_jerk"]),
         "rms_lateral_jerk": _stats(rec["rms_lateral_jerk"]),
@@ -177,8 +190,11 @@ def _policy_summary(p: Policy, rec: dict[str, np.ndarray]) -> dict:
 
 
 def summary_markdown(summary: dict[str, Any]) -> str:
-    """The per-policy summary as a Markdown table (units in the header)."""
+    """The per-policy summary as a Markdown table (units in the header). A ``no plan`` column
+    (the failure rate; the other columns are over planned episodes) appears when a policy
+    failed to plan some episodes."""
     meta = summary["meta"]
+    failures = any(s.get("failure_rate", 0.0) > 0 for s in summary["policies"].values())
     lines = [
         f"Comparison study: {meta['episodes']:,} {meta['traffic']} episodes, seed {meta['seed']}, "
         f"lane width {meta['lane_width']} m, {meta.get('family', 'cubic')} lane changes"
@@ -187,10 +203,16 @@ def summary_markdown(summary: dict[str, Any]) -> str:
         "",
         "| policy | profile | mean T (s) | std T | T p5/p50/p95 (s) | mean peak a_y (m/s²) | "
         "std peak | peak p5/p50/p95 | viol. own (>5 %) | viol. b/c/m | collisions | mean reward "
-        "(oracle) | mean \\|S_x − S_x*\\| (m) | clamped | P head | mean peak / RMS jerk (m/s³) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "(oracle) | mean \\|S_x − S_x*\\| (m) | clamped | P head | mean peak / RMS jerk (m/s³) |"
+        + (" no plan |" if failures else ""),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        + ("---|" if failures else ""),
     ]
     for name, s in summary["policies"].items():
+        if s["duration"] is None:  # planned no episode
+            row = f"| {name} | {s['profile']} |" + " — |" * 14
+            lines.append(row + (f" {s['failure_rate']:.1%} |" if failures else ""))
+            continue
         T, pk, vr = s["duration"], s["peak_lateral_accel"], s["violation_rate"]
         p_head = f"{s['p_head_rate']:.1%}" if "p_head_rate" in s else "—"
         lines.append(
@@ -202,6 +224,7 @@ def summary_markdown(summary: dict[str, Any]) -> str:
             f"{s['collision_rate']:.2%} | {s['mean_reward']:.3f} ({s['mean_oracle_reward']:.3f}) | "
             f"{s['mean_abs_sx_error']:.2f} | {s['clamped_rate']:.1%} | {p_head} | "
             f"{s['lateral_jerk']['mean']:.3f} / {s['rms_lateral_jerk']['mean']:.3f} |"
+            + (f" {s.get('failure_rate', 0.0):.1%} |" if failures else "")
         )
     return "\n".join(lines) + "\n"
 
@@ -304,10 +327,10 @@ class _Spool:
                     writer.write_table(pq.read_table(self._name(k, f"p{j:03d}.rows")))
 
 
-def _policy_summaries(spool: _Spool, policies: list[Policy]) -> dict[str, dict]:
+def _policy_summaries(spool: _Spool, policies: list[Policy], family: str) -> dict[str, dict]:
     out = {}
     for j, p in enumerate(policies):
-        out[p.name] = _policy_summary(p, spool.columns(j))
+        out[p.name] = _policy_summary(p, spool.columns(j), family)
     return out
 
 
@@ -378,7 +401,7 @@ def run_study(args: StudyArgs) -> StudyResult:
             scenario = {
                 name: spool.scenario(c) for c, name in enumerate(("speed", "sx_min", "sx_max"))
             }
-            summary = _summary(args, scenario, _policy_summaries(spool, policies))
+            summary = _summary(args, scenario, _policy_summaries(spool, policies, args.family))
             del scenario
             compute_time = time.perf_counter() - t0
             if args.records == "parquet":
@@ -412,8 +435,8 @@ def read_episodes(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
     """
     if Path(path).suffix == ".parquet":
         return _read_parquet(path)
-    ints, bools, strs = {"episode", "seed"}, {"meets_limit", "collision", "clamped"}, {
-        "policy", "profile", "head"}  # fmt: skip
+    ints, bools = {"episode", "seed"}, {"meets_limit", "collision", "clamped", "planned"}
+    strs = {"policy", "profile", "head", "family"}
     lists: dict[str, dict[str, list]] = {}
     with open(path, newline="", encoding="utf-8") as fh:
         reader = csv.reader(fh)
@@ -460,7 +483,7 @@ def _read_parquet(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
         sub = table.take(rows)
         out[name] = {
             c: np.asarray(sub.column(c).to_pylist(), dtype=str)
-            if c in ("policy", "profile", "head")
+            if c in ("policy", "profile", "head", "family")
             else sub.column(c).to_numpy()
             for c in CSV_COLUMNS
         }

@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from lc_env.constants import DEFAULT_LANE_WIDTH
+from lc_env.families import FAMILIES
 from lc_env.validation import require_choice, require_float, require_int
 from planner.datasets import MAX_ROWS, Dataset, splits_from_source
 from planner.inference.heads import P_HEAD_KINDS
@@ -156,6 +157,8 @@ class DataSpec:
         data_seed: seed of the LHS draws (and of a baseline subset).
         split_seed: seed of the 80/10/10 split of every dataset.
         lane_width: S_y, m.
+        family: the trajectory family whose optimum labels every dataset (``"cubic"``, the
+            paper's, or ``"quintic"``); a planner trained on it plans that family's S_x*.
     """
 
     n_baseline: int | None = None
@@ -164,8 +167,10 @@ class DataSpec:
     data_seed: int = 0
     split_seed: int = 0
     lane_width: float = DEFAULT_LANE_WIDTH
+    family: str = "cubic"
 
     def __post_init__(self) -> None:
+        require_choice("family", self.family, tuple(FAMILIES))
         for name in ("n_baseline", "n_comfort", "n_mobility"):
             if getattr(self, name) is not None:
                 require_int(name, getattr(self, name), minimum=10, maximum=MAX_ROWS)
@@ -181,6 +186,8 @@ class DataSpec:
             "seed": self.data_seed,
             "split_seed": self.split_seed,
             "lane_width": self.lane_width,
+            # Recorded only when not the paper's cubic, so earlier artifacts still match.
+            **({"family": self.family} if self.family != "cubic" else {}),
         }
 
     def splits(self, profile: str) -> tuple[Dataset, Dataset, Dataset]:
