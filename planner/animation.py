@@ -72,7 +72,7 @@ def closed_loop_episode(
     import gymnasium as gym
 
     import lc_env  # noqa: F401  (registers LaneChange-v0)
-    from planner.evaluation.policies import make_policy
+    from planner.evaluation.policies import choose_in_scenario, make_policy
 
     seed = require_int("seed", seed, minimum=0)
     require_positive("lane_width", lane_width)
@@ -85,6 +85,7 @@ def closed_loop_episode(
     env = gym.make(
         "lc_env:LaneChange-v0",
         traffic="highway",
+        family=chosen.family or "cubic",  # a peer planner flies its own (quintic) lane change
         profile=chosen.profile,
         lane_width=lane_width,
         safety_check="simulate",
@@ -95,7 +96,10 @@ def closed_loop_episode(
         env.reset(seed=seed)
         sc = env.unwrapped.scenario
         X = np.array([[sc.speed, sc.sx_min, sc.sx_max]])
-        sx = chosen.choose(X).sx
+        choice = choose_in_scenario(chosen, sc)
+        if not choice.planned[0]:
+            raise ValueError(f"--policy: {policy} plans no lane change in seed {seed}'s scenario")
+        sx = choice.sx
         # float64, not the action space's float32: a float32 action can move S_x by centimetres,
         # enough to put an S_x* that sits on the limit just over it.
         action = sx_to_action(sx, X[:, 1], X[:, 2])

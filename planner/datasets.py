@@ -132,6 +132,7 @@ class Dataset(ScenarioColumns):
             raise ValueError(
                 f"y and feasible must have shape ({n},), got {self.y.shape} and {self.feasible.shape}"
             )
+        require_choice("family", self.family, tuple(FAMILIES))
         for arr in (self.X, self.y, self.feasible):
             arr.setflags(write=False)
 

@@ -49,11 +49,22 @@ def test_names_and_profiles():
     }
 
 
-@pytest.mark.skipif(reactive_available(), reason="the commonroad extra is installed")
-def test_missing_extra_is_one_clear_error():
+def test_missing_extra_is_one_clear_error(tmp_path, monkeypatch, capsys):
+    import planner.evaluation.commonroad_reactive as peer
+    from planner.cli import main
+
+    def absent():
+        raise LookupError(INSTALL_HINT)
+
+    monkeypatch.setattr(peer, "_import_planner", absent)  # as when the extra is not installed
     with pytest.raises(LookupError, match="commonroad extra"):
         make_policy("commonroad-reactive", 3.5)
-    assert "pip install" in INSTALL_HINT
+    out = tmp_path / "study"
+    argv = ["benchmark", "--episodes", "3", "--policies", "commonroad-reactive", "--out", str(out)]
+    assert main(argv + ["--no-figures", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pip install -e '.[commonroad]'" in err[0], err
+    assert not out.exists()
 
 
 @needs_commonroad
@@ -63,8 +74,11 @@ def test_plans_inside_the_window_as_a_quintic(i):
     v, lo, hi = SCENARIOS[i]
     plan = plan_lane_change(v, lo, hi, 3.5)
     assert plan.planned, plan.reason
-    assert lo - 1e-9 <= plan.sx <= hi + 1e-9
-    assert plan.duration == pytest.approx(plan.sx / v)
+    assert lo <= plan.sx <= hi
+    # Durations come from the planner's grid: S_x,min / V_s + k · 0.5 s at its first level, or
+    # the window's end.
+    k = (plan.duration - lo / v) / 0.5
+    assert abs(k - round(k)) < 1e-6 or plan.duration == pytest.approx(hi / v)
     # Its own trajectory's peak lateral acceleration is the quintic's closed form at S_x
     # (sampled every 0.1 s, so up to the sampling of the peak).
     closed = QUINTIC.peak_accel * 3.5 * v**2 / plan.sx**2
@@ -89,6 +103,29 @@ def test_profile_limit_variant_meets_the_limit_or_fails():
     assert QUINTIC.peak_accel * 3.5 * v**2 / hi**2 > a_lim
     plan = plan_lane_change(v, lo, hi, 3.5, a_lim=a_lim)
     assert not plan.planned
+
+
+@needs_commonroad
+@pytest.mark.slow
+def test_policy_sees_highway_traffic_in_the_lane_change_frame(monkeypatch):
+    """A scenario whose lane change goes right (direction −1) has its target-lane vehicles at
+    y = −S_y; the planner's frame has the target lane at +S_y, so they are mirrored."""
+    import planner.evaluation.commonroad_reactive as peer
+    from lc_env.gap_acceptance import SurroundingVehicles
+    from lc_env.scenarios.base import Scenario
+    from planner.evaluation.policies import choose_in_scenario
+
+    seen = []
+    monkeypatch.setattr(peer, "plan_lane_change",
+                        lambda *a, **k: seen.append(a[4]) or plan_lane_change(*a, **k))  # fmt: skip
+    beside = SurroundingVehicles(
+        x=np.array([0.0]), y=np.array([-3.5]), speed=np.array([25.0]),
+        length=np.array([5.0]), width=np.array([2.0]),
+    )  # fmt: skip
+    sc = Scenario(25.0, 20.0, 200.0, 3.5, "highway", direction=-1, vehicles=beside)
+    choice = choose_in_scenario(make_policy("commonroad-reactive", 3.5), sc)
+    assert seen[0].y.tolist() == [3.5]
+    assert not choice.planned[0] and np.isnan(choice.sx[0])  # blocked, as it should be
 
 
 @needs_commonroad
@@ -126,14 +163,22 @@ def test_study_runs_the_peer(tmp_path, traffic):
         traffic=traffic,
         policies=("oracle-comfort", "commonroad-reactive", "commonroad-reactive-comfort"),
         out=str(tmp_path / "study"),
-        figures=False,
+        figures=traffic == "synthetic",  # the Fig. 4 and 5 analogues take the peer too
         progress=False,
     )
     result = run_study(args)
+    if args.figures:
+        assert (tmp_path / "study" / "fig4_representative_case.png").stat().st_size > 10_000
     peer = result.summary["policies"]["commonroad-reactive"]
     assert peer["family"] == "quintic"
     assert result.summary["policies"]["oracle-comfort"]["family"] == "cubic"
-    assert 0.0 <= peer["failure_rate"] <= 1.0
+    for name in ("commonroad-reactive", "commonroad-reactive-comfort"):
+        planned = result.records[name]["planned"]
+        s = result.summary["policies"][name]
+        assert s["failure_rate"] == pytest.approx(np.mean(~planned))
+        if planned.any():
+            want = np.mean(result.records[name]["duration"][planned])
+            assert s["duration"]["mean"] == pytest.approx(want)
     rec = result.records["commonroad-reactive-comfort"]
     assert set(rec["family"]) == {"quintic"}
     lost = ~rec["planned"]

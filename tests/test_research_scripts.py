@@ -16,7 +16,7 @@ SCRIPTS = sorted(p.stem for p in RESEARCH.glob("*.py"))
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 18
+    assert len(SCRIPTS) == 20
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -206,3 +206,55 @@ def test_family_comparison(tmp_path, capsys):
     r = json.loads(out.read_text())
     assert set(r["policies"]["oracle-comfort"]) == {"cubic", "quintic"}
     assert all(0.97 < x <= 1.0 for x in r["oracle_duration_ratio"].values())
+
+
+def test_quintic_benchmarks(tmp_path, capsys):
+    from planner.cli import main as cli
+
+    models = tmp_path / "q"
+    argv = ["train", "--models", "benchmark-1", "benchmark-2", "benchmark-3", "--family",
+            "quintic", "--n-baseline", "300", "--n-comfort", "200", "--n-mobility", "200",
+            "--max-epochs", "2", "--out", str(models), "--no-progress"]  # fmt: skip
+    assert cli(argv) == 0
+    out = tmp_path / "q.json"
+    argv = ["--models", str(models), "--episodes", "50", "--json", str(out)]
+    assert load_script("quintic_benchmarks").main(argv) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert len(rows) == 3 * 2 * 2
+    # The shipped models were trained on the cubic: their error against it is the smaller.
+    shipped = {r["scored_against"]: r for r in rows
+               if r["model"] == "benchmark-2" and r["trained_on"] == "cubic"}  # fmt: skip
+    assert shipped["cubic"]["mean_abs_sx_error"] < shipped["quintic"]["mean_abs_sx_error"]
+    # A model trained on other data is refused by name.
+    cubic_dir = tmp_path / "c"
+    assert cli(["train", "--models", "benchmark-1", "benchmark-2", "benchmark-3", "--n-baseline",
+                "300", "--n-comfort", "200", "--n-mobility", "200", "--max-epochs", "1",
+                "--out", str(cubic_dir), "--no-progress"]) == 0  # fmt: skip
+    with pytest.raises(ValueError, match="--family quintic"):
+        load_script("quintic_benchmarks").main(["--models", str(cubic_dir), "--episodes", "5"])
+
+
+def test_peer_comparison(tmp_path, capsys):
+    from planner.evaluation.commonroad_reactive import reactive_available
+
+    script = load_script("peer_comparison")
+    if not reactive_available():
+        assert script.main(["--episodes", "2"]) == 2
+        assert "commonroad extra" in capsys.readouterr().err
+        return
+    out, md, fig = tmp_path / "p.json", tmp_path / "p.md", tmp_path / "p.png"
+    argv = ["--episodes", "3", "--traffic", "synthetic", "--workers", "1", "--json", str(out),
+            "--markdown", str(md), "--figure", str(fig)]  # fmt: skip
+    assert script.main(argv) == 0
+    r = json.loads(out.read_text())["traffic"]["synthetic"]
+    families = {(row["policy"], row["family"]) for row in r["rows"]}
+    assert ("oracle-comfort", "cubic") in families and ("oracle-comfort", "quintic") in families
+    assert ("commonroad-reactive", "quintic") in families
+    assert set(r["paired"]) == {"commonroad-reactive", "commonroad-reactive-baseline",
+                                "commonroad-reactive-comfort", "commonroad-reactive-mobility"}  # fmt: skip
+    assert "planned, the policies serving its profile" in md.read_text()
+    assert fig.stat().st_size > 10_000
+    # The table and figure re-render from the JSON alone.
+    md2 = tmp_path / "again.md"
+    assert script.main(["--render", str(out), "--markdown", str(md2)]) == 0
+    assert md2.read_text() == md.read_text()

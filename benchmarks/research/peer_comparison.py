@@ -15,6 +15,7 @@ against peak a_y and against peak jerk for every policy and family, with the pee
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import sys
@@ -139,7 +140,7 @@ def table(results: dict) -> str:
             "",
             f"Wall time ({r['workers']} workers): cubic study {walls['cubic']:.1f} s, quintic "
             f"study {walls['quintic']:.1f} s, the four reactive-planner variants "
-            f"{walls['reactive']:.1f} s ({r['reactive_worker_seconds_per_plan']:.3f} worker-seconds per plan).",
+            f"{walls['reactive']:.1f} s ({r['reactive_seconds_per_plan']:.3f} s of shard compute per plan).",
             "",
         ]
     return "\n".join(lines)
@@ -194,8 +195,6 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, option):
             check_output_path(f"--{option}", getattr(args, option))
     if args.render:
-        import json
-
         with open(args.render, encoding="utf-8") as fh:
             return _render(json.load(fh), args)
     if not reactive_available():
@@ -219,14 +218,22 @@ def main(argv: list[str] | None = None) -> int:
                 ("quintic", "quintic", DEFAULT_POLICIES),
                 ("reactive", "quintic", REACTIVE_POLICIES),
             ):
+                # The peer holds no network, so its shards can be cut per worker (the default
+                # 20,000-episode synthetic shard would run it in one process).
+                shard = -(-args.episodes // args.workers) if label == "reactive" else None
+                if label == "reactive" and traffic == "highway":
+                    shard = min(shard, 100)
                 study = StudyArgs(episodes=args.episodes, traffic=traffic, seed=args.seed,
                                   policies=policies, out=str(Path(work) / f"{traffic}-{label}"),
                                   family=family, figures=False, progress=False,
-                                  workers=args.workers)  # fmt: skip
+                                  workers=args.workers, shard_episodes=shard)  # fmt: skip
                 t0 = time.perf_counter()
                 result = run_study(study)
                 walls[label] = time.perf_counter() - t0
                 records[label] = result.records
+                if label == "reactive":
+                    run = json.loads((Path(study.out) / "run.json").read_text())
+                    shard_seconds = float(run["shard_seconds"])
                 for name, s in result.summary["policies"].items():
                     rows.append({"policy": name} | _row(s))
             results["traffic"][traffic] = {
@@ -236,8 +243,8 @@ def main(argv: list[str] | None = None) -> int:
                 "rows": rows,
                 "paired": {peer: paired_rows(records, peer) for peer in REACTIVE_POLICIES},
                 "wall_seconds": walls,
-                "reactive_worker_seconds_per_plan": walls["reactive"]
-                * args.workers
+                # The shards' own compute (scenario draws, highway resets and the plans), per plan.
+                "reactive_seconds_per_plan": shard_seconds
                 / (args.episodes * len(REACTIVE_POLICIES)),
             }
     results["machine"]["load_after"] = os.getloadavg()

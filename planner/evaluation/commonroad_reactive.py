@@ -106,7 +106,8 @@ class ReactiveConfig:
     """How scenarios are posed to the reactive planner. Lengths m, times s.
 
     Attributes:
-        dt: the planner's time step (its default, 0.1 s).
+        dt: the planner's time step (its default, 0.1 s); at most 0.25 s, since its time grid's
+            finest step at the first level tried is int(0.5 / dt) steps.
         ego_length, ego_width: the ego's footprint for collision checks (highway-env's car).
         road_beyond: road length beyond the window's end (and behind the ego).
     """
@@ -117,7 +118,8 @@ class ReactiveConfig:
     road_beyond: float = 100.0
 
     def __post_init__(self) -> None:
-        for name in ("dt", "ego_length", "ego_width", "road_beyond"):
+        require_float("dt", self.dt, 0.0, 0.25, strict=True)
+        for name in ("ego_length", "ego_width", "road_beyond"):
             require_float(name, getattr(self, name), 0.0, strict=True)
 
 
@@ -224,7 +226,8 @@ def plan_lane_change(
     Args:
         speed: V_s, m/s. sx_min, sx_max: the window the lane change must end in, m.
         lane_width: S_y, m.
-        vehicles: surrounding vehicles in the ego frame (None or empty: no traffic).
+        vehicles: surrounding vehicles relative to the ego, lateral positions positive towards
+            the target lane (None or empty: no traffic).
         a_lim: lateral-acceleration limit, m/s², imposed as the curvature limit a_lim / V_s²;
             None keeps the planner's own vehicle limits.
         config: how the problem is posed (:class:`ReactiveConfig`).
@@ -271,6 +274,9 @@ def plan_lane_change(
     cfg.planning.dt = dt
     cfg.planning.time_steps_computation = steps
     cfg.planning.planning_horizon = dt * steps
+    # Below this speed the planner plans d over arc length, not time; the study's speeds are
+    # all above it, and time-based lateral planning keeps S_x = V_s T exact at any speed.
+    cfg.planning.low_vel_mode_threshold = 0.0
     cfg.sampling.t_min = t_first
     cfg.sampling.d_min = cfg.sampling.d_max = 0.0  # the target lane's centre
     cfg.sampling.v_min = cfg.sampling.v_max = speed
@@ -328,7 +334,8 @@ def plan_lane_change(
     T = float(chosen.trajectory_lat.delta_tau)
     n = min(len(chosen.curvilinear.d_ddot), int(math.floor(T / dt)) + 1)
     peak = float(np.max(np.abs(chosen.curvilinear.d_ddot[:n])))
-    return ReactivePlan(True, speed * T, T, "", peak, float(chosen.cost), **counts)
+    sx = min(max(speed * T, sx_min), sx_max)  # V (S_x,min / V) can round below S_x,min
+    return ReactivePlan(True, sx, T, "", peak, float(chosen.cost), **counts)
 
 
 class ReactivePolicy(Policy):
@@ -350,12 +357,17 @@ class ReactivePolicy(Policy):
         variant = name.removeprefix(REACTIVE).removeprefix("-")
         self.profile = variant or "baseline"
         self._a_lim = profile_limit(variant) if variant else None
-        self._lane_width = float(lane_width)
+        self._lane_width = require_float("lane_width", lane_width, 0.0, strict=True)
         self.config = config if config is not None else ReactiveConfig()
         self.last_plans: list[ReactivePlan] = []
 
     def choose(self, X: np.ndarray, vehicles: list[SurroundingVehicles] | None = None) -> Choice:
         X = np.asarray(X, dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != 3:
+            raise ValueError(f"X must have shape (N, 3), got {X.shape}")
+        if vehicles is not None and len(vehicles) != len(X):
+            raise ValueError(f"vehicles must have one entry per scenario ({len(X)}), got "
+                             f"{len(vehicles)}")  # fmt: skip
         plans = [
             plan_lane_change(
                 X[i, 0],

@@ -104,9 +104,10 @@ class StudyArgs:
             new local instance of ``workers`` CPUs, or a cluster address (``"auto"``,
             ``"ray://host:10001"``); None (default) for no Ray.
         worker_threads: BLAS/torch threads of each worker process or Ray task.
-        family: the trajectory family every policy's S_x is scored as, ``"cubic"`` (the
+        family: the trajectory family the policies' S_x are scored as, ``"cubic"`` (the
             paper's) or ``"quintic"`` (:mod:`lc_env.families`); the oracles are that family's
-            optimum, the learned policies plan as trained.
+            optimum, the learned policies plan the S_x they were trained to (on either family's
+            optimum), and a peer planner (``commonroad-reactive``) is always its own quintic.
         records: the episode records' file, ``"csv"`` (``episodes.csv``) or ``"parquet"``
             (``episodes.parquet``, typed columns, zstd: about 4× smaller and faster to write;
             needs the ``parquet`` extra).

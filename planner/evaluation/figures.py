@@ -55,8 +55,8 @@ def plot_monte_carlo(summary: dict[str, Any], path: str | os.PathLike[str]) -> N
     others' range (always-shortest averages over 10 m/s²); the axis then ends above the
     others' whiskers and their bars are cut, with their mean written at the top."""
     plt = pyplot()
-    names = list(summary["policies"])
     pol = summary["policies"]
+    names = [n for n in pol if pol[n]["duration"] is not None]  # a peer that planned nothing
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
     x = np.arange(len(names))
     for ax, key, title, unit in (
@@ -93,17 +93,25 @@ def plot_monte_carlo(summary: dict[str, Any], path: str | os.PathLike[str]) -> N
 
 
 def plot_representative_case(
-    policies: Sequence[Policy], lane_width: float, path: str | os.PathLike[str]
+    policies: Sequence[Policy],
+    lane_width: float,
+    path: str | os.PathLike[str],
+    family: str = "cubic",
 ) -> None:
     """Fig. 4 analogue: lateral vs longitudinal position and lateral acceleration vs time for
-    each policy on the representative case (V_s = 97.40 km/h, S_x in [67.66, 239.04] m)."""
+    each policy on the representative case (V_s = 97.40 km/h, S_x in [67.66, 239.04] m), each
+    drawn as the family it is scored as (``p.family``, else ``family``); a policy that plans no
+    lane change there is left out."""
     plt = pyplot()
     X = np.array([REPRESENTATIVE_CASE])
     v = REPRESENTATIVE_CASE[0]
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8))
     for p in policies:
-        sx = float(np.clip(p.choose(X).sx[0], X[0, 1], X[0, 2]))
-        tr = sample_trajectory(sx, v, lane_width, n=400)
+        choice = p.choose(X)
+        if not choice.planned[0]:
+            continue
+        sx = float(np.clip(choice.sx[0], X[0, 1], X[0, 2]))
+        tr = sample_trajectory(sx, v, lane_width, n=400, family=p.family or family)
         # Extend each trajectory to the longest range so that end states line up.
         style = _style(p.name, p.profile)
         label = f"{p.name}: S_x {sx:.1f} m, T {tr.t[-1]:.2f} s, peak {np.abs(tr.ay).max():.2f}"

@@ -10,7 +10,9 @@ against mobility; ``always-longest@baseline`` scores it against another profile)
 shipped model of :data:`planner.catalog.SHIPPED` (``benchmark-1..3``, ``planner-pcomf``,
 ``planner-pmobi``, ``planner-pcomf-plus``, ``planner-pmobi-plus``, ``sb3-<profile>``), each scored
 against the profile it serves (:func:`own_profile`). Anything else of the form
-``module:attribute[@profile]`` is imported: the attribute is an object with SB3's
+``module:attribute[@profile]`` is imported (and, opt-in with the ``commonroad`` extra, the
+CommonRoad reactive planner: ``commonroad-reactive`` and ``commonroad-reactive-<profile>``,
+:mod:`planner.evaluation.commonroad_reactive`): the attribute is an object with SB3's
 ``predict(observation, state=None, episode_start=None, deterministic=True)``, or a class or
 zero-argument factory returning one; ``@profile`` names the profile its regret is measured
 against (default ``baseline``).
@@ -48,6 +50,7 @@ __all__ = [
     "DEFAULT_POLICIES",
     "own_profile",
     "make_policy",
+    "choose_in_scenario",
 ]
 
 
@@ -152,6 +155,24 @@ class PredictPolicy(Policy):
         return Choice(sx, np.full(len(X), ""), np.abs(a) > 1.0)
 
 
+def choose_in_scenario(p: Policy, sc: Any) -> Choice:
+    """``p``'s choice for one scenario (an :class:`lc_env.scenarios.Scenario`), with its
+    surrounding vehicles for a policy that ``needs_traffic``.
+
+    Such a policy sees the vehicles in the lane change's frame, the target lane at +S_y: the
+    scenario's lateral positions are signed like its displacement (``direction``·S_y), so they
+    are multiplied by ``direction``.
+    """
+    X = np.array([[sc.speed, sc.sx_min, sc.sx_max]], dtype=np.float64)
+    if not p.needs_traffic:
+        return p.choose(X)
+    from lc_env.gap_acceptance import SurroundingVehicles
+
+    v = sc.vehicles if sc.vehicles is not None else SurroundingVehicles.empty()
+    frame = SurroundingVehicles(v.x, sc.direction * v.y, v.speed, v.length, v.width)
+    return p.choose(X, vehicles=[frame])
+
+
 def _import_object(path: str, argument: str) -> Any:
     module, _, attr = path.partition(":")
     if not module or not attr:
@@ -188,7 +209,7 @@ def make_policy(
     spec: str, lane_width: float, argument: str = "--policies", family: str = "cubic"
 ) -> Policy:
     """Build the policy named by ``spec`` (see the module notes); an oracle is the optimum of
-    the trajectory ``family`` (the learned policies are what they were trained as).
+    the trajectory ``family`` (a learned policy plans the S_x it was trained to).
 
     ``argument`` is the option named in error messages. Raises ``ValueError`` for an unknown name, and ``LookupError`` when a shipped model is not
     installed (the study skips optional SB3 agents in that case).

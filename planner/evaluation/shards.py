@@ -26,7 +26,7 @@ import numpy as np
 from lc_env.profiles import profile_limit
 from lc_env.scenarios.synthetic import synthetic_scenarios_for_seeds
 from lc_env.scoring import score
-from planner.evaluation.policies import Choice, Policy, make_policy
+from planner.evaluation.policies import Choice, Policy, choose_in_scenario, make_policy
 
 __all__ = [
     "CSV_COLUMNS",
@@ -48,7 +48,8 @@ CSV_COLUMNS = (
 peak |jerk| (m/s³; the cubic's interior jerk), RMS jerk (m/s³) and the a_y step at each end
 (m/s²; the cubic's impulses, 0 for the quintic). ``family``: the family the row's lane change is
 scored as. ``planned``: 0 when the policy chose no lane change (a peer planner with no feasible
-trajectory); its S_x and trajectory columns are then NaN and its collision 0."""
+trajectory); its S_x, duration, peak a_y, reward, S_x*, error and jerk columns are then NaN,
+``meets_limit`` and ``collision`` 0 and ``min_gap`` inf."""
 
 SUMMARY_COLUMNS = (
     "duration", "peak_lateral_accel", "meets_limit", "collision", "reward", "oracle_reward",
@@ -175,10 +176,7 @@ def _highway(job: ShardJob, policies: list[Policy]):
             sc = envs[job.family].scenario
             X[i] = (sc.speed, sc.sx_min, sc.sx_max)
             for p in policies:
-                if p.needs_traffic:
-                    c = p.choose(X[i : i + 1], vehicles=[sc.vehicles])
-                else:
-                    c = p.choose(X[i : i + 1])
+                c = choose_in_scenario(p, sc)
                 if c.planned[0]:
                     _, info = envs[p.family or job.family].evaluate(float(c.sx[0]))
                     collisions[p.name][i] = info["collision"]

@@ -194,7 +194,8 @@ def summary_markdown(summary: dict[str, Any]) -> str:
     (the failure rate; the other columns are over planned episodes) appears when a policy
     failed to plan some episodes."""
     meta = summary["meta"]
-    failures = any(s.get("failure_rate", 0.0) > 0 for s in summary["policies"].values())
+    failed = [n for n, s in summary["policies"].items() if s.get("failure_rate", 0.0) > 0]
+    failures = bool(failed)
     lines = [
         f"Comparison study: {meta['episodes']:,} {meta['traffic']} episodes, seed {meta['seed']}, "
         f"lane width {meta['lane_width']} m, {meta.get('family', 'cubic')} lane changes"
@@ -226,6 +227,10 @@ def summary_markdown(summary: dict[str, Any]) -> str:
             f"{s['lateral_jerk']['mean']:.3f} / {s['rms_lateral_jerk']['mean']:.3f} |"
             + (f" {s.get('failure_rate', 0.0):.1%} |" if failures else "")
         )
+    if failures:
+        lines += ["", f"{', '.join(failed)}: every column but *no plan* and *collisions* is over "
+                  "the episodes it planned, not over all of them; compare on the same episodes "
+                  "with `benchmarks/research/peer_comparison.py`."]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
@@ -370,7 +375,9 @@ def _write_outputs(tmp: Path, args: StudyArgs, summary: dict[str, Any], policies
     )
     if args.figures:
         plot_monte_carlo(summary, tmp / "fig5_monte_carlo.png")
-        plot_representative_case(policies, args.lane_width, tmp / "fig4_representative_case.png")
+        plot_representative_case(
+            policies, args.lane_width, tmp / "fig4_representative_case.png", args.family
+        )
     if args.paper_figures:
         plot_paper_figures(tmp, args.lane_width)
 
@@ -429,9 +436,11 @@ def read_episodes(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
     """A study's ``episodes.csv`` (or ``episodes.parquet``) as ``{policy: {column: array
     (episodes,)}}``.
 
-    Floats come back exactly (the CSV holds their ``repr``); ``meets_limit``, ``collision`` and
-    ``clamped`` are bool, ``episode`` and ``seed`` int64, ``head``, ``policy`` and ``profile``
-    str. Reads the whole file: for large studies, read it in chunks (pandas, pyarrow) instead.
+    Floats come back exactly (the CSV holds their ``repr``, NaN where a policy planned no lane
+    change); ``meets_limit``, ``collision``, ``clamped`` and ``planned`` are bool, ``episode``
+    and ``seed`` int64, ``head``, ``policy``, ``profile`` and ``family`` str. A CSV written
+    before the ``family`` and ``planned`` columns reads with ``family`` "" and ``planned`` True.
+    Reads the whole file: for large studies, read it in chunks (pandas, pyarrow) instead.
     """
     if Path(path).suffix == ".parquet":
         return _read_parquet(path)
@@ -441,13 +450,17 @@ def read_episodes(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
     with open(path, newline="", encoding="utf-8") as fh:
         reader = csv.reader(fh)
         header = next(reader)
-        if tuple(header) != CSV_COLUMNS:
+        if tuple(header) not in (CSV_COLUMNS, _CSV_COLUMNS_0_2):
             raise ValueError(f"{path}: not a study's episodes.csv (header {header[:4]} …)")
         at = header.index("policy")
         for row in reader:
             cols = lists.setdefault(row[at], {c: [] for c in header})
             for c, v in zip(header, row):
                 cols[c].append(v)
+    if tuple(header) == _CSV_COLUMNS_0_2:  # every policy planned; the family is in summary.json
+        for cols in lists.values():
+            n = len(cols["episode"])
+            cols["family"], cols["planned"] = [""] * n, ["1"] * n
     out = {}
     for policy, cols in lists.items():
         out[policy] = {
@@ -466,6 +479,10 @@ def read_episodes(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
 PARQUET_INSTALL_HINT = (
     "--records parquet needs pyarrow: pip install -e '.[parquet]' (or pip install pyarrow)"
 )
+
+
+_CSV_COLUMNS_0_2 = CSV_COLUMNS[:-2]
+"""``episodes.csv``'s header before the ``family`` and ``planned`` columns (still read)."""
 
 
 def _read_parquet(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarray]]:
@@ -492,7 +509,7 @@ def _read_parquet(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
 
 BYTES_PER_EPISODE = 48
 """Memory the driving process holds per episode, whatever the number of policies: the seeds
-(4 bytes) and, while summarising, the summary columns of one policy (12 of them, 8 bytes or
+(4 bytes) and, while summarising, the summary columns of one policy (13 of them, 8 bytes or
 1 byte each) and numpy's temporary copies for the percentiles; measured as the slope of peak
 memory against episodes. Shards are counted apart."""
 
