@@ -41,6 +41,11 @@ def test_names_and_profiles():
     assert REACTIVE_POLICIES[0] == "commonroad-reactive"
     assert own_profile("commonroad-reactive") == "baseline"
     assert own_profile("commonroad-reactive-comfort") == "comfort"
+    # A study with the peer (a third of a second per episode) is cut into 100-episode shards,
+    # so workers share it; without it, synthetic shards stay at 20,000.
+    assert StudyArgs(policies=("oracle-comfort", "commonroad-reactive")).shard_size == 100
+    assert StudyArgs(policies=("oracle-comfort",)).shard_size == 20_000
+    assert StudyArgs(policies=("commonroad-reactive",), shard_episodes=7).shard_size == 7
     assert set(REACTIVE_POLICIES) == {
         "commonroad-reactive",
         "commonroad-reactive-baseline",

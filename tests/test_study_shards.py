@@ -13,7 +13,7 @@ from planner.evaluation.config import StudyArgs
 from planner.evaluation.executors import ShardError
 from planner.evaluation.shards import plan_shards
 from planner.evaluation.study import episode_seeds, read_episodes, run_study
-from tests.study_helpers import child_pids
+from tests.study_helpers import child_pids, no_ray_running
 
 POLICIES = ("oracle-comfort", "always-longest", "benchmark-2", "planner-pmobi",
             "tests.study_helpers:ConstantPolicy@mobility")  # fmt: skip
@@ -172,10 +172,7 @@ def test_a_dead_ray_task_names_its_shard(tmp_path, ray_instance):
 
 @pytest.mark.slow
 def test_ray_starts_and_stops_its_own_local_instance(tmp_path, monkeypatch):
-    ray = pytest.importorskip("ray", reason="the ray extra is not installed")
-    if ray.is_initialized():
-        ray.shutdown()
-    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    ray = no_ray_running(monkeypatch)
     _study(tmp_path / "own", ray="", workers=2, episodes=16,
            policies=("oracle-comfort", "tests.study_helpers:ConstantPolicy"))  # fmt: skip
     assert not ray.is_initialized()

@@ -17,7 +17,7 @@ import planner  # noqa: E402
 from planner.agents.config import SweepArgs  # noqa: E402
 from planner.agents.sweep import run_sweep  # noqa: E402
 from planner.cli import main  # noqa: E402
-from tests.study_helpers import child_pids  # noqa: E402
+from tests.study_helpers import child_pids, no_ray_running  # noqa: E402
 
 TINY = dict(algos=("td3",), profiles=("comfort",), seeds=(0, 1), timesteps=300, eval_freq=150,
             eval_episodes=20, progress=False)  # fmt: skip
@@ -87,10 +87,7 @@ def test_bad_sweep_options_are_one_line(tmp_path, capsys, argv, needle):
 
 @pytest.mark.slow
 def test_a_sweep_as_ray_tasks(tmp_path, monkeypatch):
-    ray = pytest.importorskip("ray", reason="the ray extra is not installed")
-    if ray.is_initialized():
-        ray.shutdown()
-    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    ray = no_ray_running(monkeypatch)
     res = run_sweep(SweepArgs(out=str(tmp_path / "s"), ray="", **(TINY | {"seeds": (3,)})))
     assert res.failed == [] and not ray.is_initialized()  # its own instance, stopped again
     _check_output(tmp_path / "s", ["td3-comfort-seed3"], [])

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import sys
 import tempfile
 import time
@@ -45,6 +44,7 @@ class Args:
     json: str | None = arg(None, "write the results to this JSON file", metavar="FILE")
     markdown: str | None = arg(None, "write the table to this Markdown file", metavar="FILE")
     figure: str | None = arg(None, "draw the figure to this PNG file", metavar="FILE")
+    progress: bool = arg(True, "hide progress bars")
     render: str | None = arg(
         None, "run nothing: render the table and figure from this results JSON", metavar="FILE"
     )
@@ -189,6 +189,7 @@ def figure(results: dict, path: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     from planner.evaluation.commonroad_reactive import INSTALL_HINT, reactive_available
     from planner.evaluation.study import run_study
+    from planner.perf.harness import machine
 
     args = parse(Args, argv, __doc__.split("\n\n")[0])
     for option in ("json", "markdown", "figure"):
@@ -203,11 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     results: dict = {
         "args": asdict(args),
         "date": datetime.now(timezone.utc).isoformat(),
-        "machine": {
-            "cpus": os.cpu_count(),
-            "platform": platform.platform(),
-            "load_before": os.getloadavg(),
-        },  # fmt: skip
+        "machine": machine(),
         "traffic": {},
     }
     with tempfile.TemporaryDirectory(prefix="peer-comparison-") as work:
@@ -218,15 +215,10 @@ def main(argv: list[str] | None = None) -> int:
                 ("quintic", "quintic", DEFAULT_POLICIES),
                 ("reactive", "quintic", REACTIVE_POLICIES),
             ):
-                # The peer holds no network, so its shards can be cut per worker (the default
-                # 20,000-episode synthetic shard would run it in one process).
-                shard = -(-args.episodes // args.workers) if label == "reactive" else None
-                if label == "reactive" and traffic == "highway":
-                    shard = min(shard, 100)
                 study = StudyArgs(episodes=args.episodes, traffic=traffic, seed=args.seed,
                                   policies=policies, out=str(Path(work) / f"{traffic}-{label}"),
-                                  family=family, figures=False, progress=False,
-                                  workers=args.workers, shard_episodes=shard)  # fmt: skip
+                                  family=family, figures=False, progress=args.progress,
+                                  workers=args.workers)  # fmt: skip
                 t0 = time.perf_counter()
                 result = run_study(study)
                 walls[label] = time.perf_counter() - t0
@@ -247,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
                 "reactive_seconds_per_plan": shard_seconds
                 / (args.episodes * len(REACTIVE_POLICIES)),
             }
-    results["machine"]["load_after"] = os.getloadavg()
+    results["machine"]["load_avg_after"] = os.getloadavg()
     if args.json:
         write_json(results, args.json)
         print("wrote", args.json)

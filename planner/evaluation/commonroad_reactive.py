@@ -48,6 +48,8 @@ best one keeps the lane, the episode is recorded as *not planned* (``planned`` 0
 
 from __future__ import annotations
 
+import functools
+import importlib.util
 import logging
 import math
 import time
@@ -85,20 +87,45 @@ _LOGGER = "RP_LOGGER"  # the reactive planner's logger
 
 
 def reactive_available() -> bool:
-    """Whether ``commonroad-reactive-planner`` can be imported."""
-    try:
-        import commonroad_rp.reactive_planner  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    """Whether ``commonroad-reactive-planner`` is installed (found, not imported: importing it
+    takes seconds)."""
+    return importlib.util.find_spec("commonroad_rp") is not None
 
 
-def _import_planner():
+@functools.cache
+def _import_planner() -> tuple[type, type]:
+    """The planner with the two hooks this policy needs, built once per process:
+    ``(Recording, WindowSampling)``. Raises ``LookupError`` with the install hint."""
     try:
         from commonroad_rp.reactive_planner import ReactivePlanner
+        from commonroad_rp.sampling.implementation.sampling_space_fixed import (
+            FixedIntervalSampling,
+        )
     except ImportError:
         raise LookupError(INSTALL_HINT) from None
-    return ReactivePlanner
+
+    class Recording(ReactivePlanner):
+        """Keeps the candidate the planner chose (``plan`` returns only its state lists)."""
+
+        chosen = None
+
+        def _get_optimal_trajectory(self, trajectory_bundle):
+            self.chosen = super()._get_optimal_trajectory(trajectory_bundle)
+            return self.chosen
+
+    class WindowSampling(FixedIntervalSampling):
+        """The planner's fixed-interval grid, cut to durations up to ``t_last`` (the window's
+        end, s), plus ``t_last`` itself."""
+
+        def __init__(self, config: Any, t_last: float) -> None:
+            super().__init__(config)
+            self.t_last = t_last
+
+        def _get_time_samples(self, level_sampling: int, **kwargs: Any):
+            grid = super()._get_time_samples(level_sampling, **kwargs)
+            return {t for t in grid if t <= self.t_last} | {self.t_last}
+
+    return Recording, WindowSampling
 
 
 @dataclass(frozen=True)
@@ -236,14 +263,13 @@ def plan_lane_change(
         LookupError: the ``commonroad`` extra is not installed.
         ValueError: a bad argument.
     """
-    ReactivePlanner = _import_planner()
+    Recording, WindowSampling = _import_planner()
     from commonroad.common.util import Interval
     from commonroad.planning.goal import GoalRegion
     from commonroad.planning.planning_problem import PlanningProblem
     from commonroad.scenario.scenario import Scenario
     from commonroad.scenario.state import CustomState, InitialState
     from commonroad_clcs.config import CLCSParams
-    from commonroad_rp.sampling.implementation.sampling_space_fixed import FixedIntervalSampling
     from commonroad_rp.utility.config import ReactivePlannerConfiguration
     from commonroad_rp.utility.utils_coordinate_system import CoordinateSystem
 
@@ -288,26 +314,10 @@ def plan_lane_change(
     cfg.vehicle._update_computed_params()  # kappa_max from delta_max (the planner's own hook)
     cfg.update(scenario=scenario, planning_problem=problem)
 
-    class _WindowSampling(FixedIntervalSampling):
-        """The planner's fixed-interval grid, cut to the window's durations, plus its end."""
-
-        def _get_time_samples(self, level_sampling: int, **kwargs: Any):
-            grid = super()._get_time_samples(level_sampling, **kwargs)
-            return {t for t in grid if t <= t_last} | {t_last}
-
-    class _Recording(ReactivePlanner):
-        """Keeps the candidate the planner chose (``plan`` returns only its state lists)."""
-
-        chosen = None
-
-        def _get_optimal_trajectory(self, trajectory_bundle):
-            self.chosen = super()._get_optimal_trajectory(trajectory_bundle)
-            return self.chosen
-
     logging.getLogger(_LOGGER).setLevel(logging.ERROR)
     t0 = time.perf_counter()
-    rp = _Recording(cfg)
-    rp.set_sampling_space(_WindowSampling(cfg))
+    rp = Recording(cfg)
+    rp.set_sampling_space(WindowSampling(cfg, t_last))
     reference = np.stack([np.linspace(-length, length, 400), np.full(400, lane_width)], axis=1)
     rp.set_reference_path(
         coordinate_system=CoordinateSystem(
@@ -359,7 +369,6 @@ class ReactivePolicy(Policy):
         self._a_lim = profile_limit(variant) if variant else None
         self._lane_width = require_float("lane_width", lane_width, 0.0, strict=True)
         self.config = config if config is not None else ReactiveConfig()
-        self.last_plans: list[ReactivePlan] = []
 
     def choose(self, X: np.ndarray, vehicles: list[SurroundingVehicles] | None = None) -> Choice:
         X = np.asarray(X, dtype=np.float64)
@@ -380,7 +389,6 @@ class ReactivePolicy(Policy):
             )  # fmt: skip
             for i in range(len(X))
         ]
-        self.last_plans = plans
         n = len(X)
         sx = np.array([p.sx for p in plans], dtype=np.float64)
         planned = np.array([p.planned for p in plans], dtype=bool)

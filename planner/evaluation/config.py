@@ -151,7 +151,9 @@ class StudyArgs:
         "cubic", "trajectory family scored: the paper's cubic or the quintic", choices=FAMILY_NAMES
     )
     shard_episodes: int | None = arg(
-        None, "episodes per shard (default: 20000 synthetic, 100 highway)", metavar="N"
+        None,
+        "episodes per shard (default: 20000 synthetic, 100 highway or with commonroad-reactive)",
+        metavar="N",
     )
 
     def __post_init__(self) -> None:
@@ -178,5 +180,13 @@ class StudyArgs:
 
     @property
     def shard_size(self) -> int:
-        """Episodes per shard: ``shard_episodes``, or the traffic source's default."""
-        return self.shard_episodes or SHARD_EPISODES[self.traffic]
+        """Episodes per shard: ``shard_episodes``, or the traffic source's default; with a
+        ``commonroad-reactive`` policy, which takes a third of a second per episode, the
+        highway default for either source, so that workers share its work and progress shows
+        (the learned policies' float32 batches, and so their last bits, can then differ from
+        a study without it)."""
+        if self.shard_episodes:
+            return self.shard_episodes
+        if any(p in REACTIVE_POLICIES for p in self.policies):
+            return SHARD_EPISODES["highway"]
+        return SHARD_EPISODES[self.traffic]

@@ -357,18 +357,21 @@ def measure_training(args: PerfArgs) -> dict[str, Any]:
     return {"total_s": total, "stages": stages}
 
 
+def machine() -> dict[str, Any]:
+    """The machine a measurement ran on: cores, platform, processor, Python and the load
+    average now (``load_avg_before``; add ``load_avg_after`` when done)."""
+    return {
+        "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
+        "load_avg_before": os.getloadavg(),
+    }
+
+
 def run_perf(args: PerfArgs) -> dict[str, Any]:
     """Every measurement, with the machine described."""
-    result: dict[str, Any] = {
-        "machine": {
-            "cpu_count": os.cpu_count(),
-            "platform": platform.platform(),
-            "processor": platform.processor() or platform.machine(),
-            "python": platform.python_version(),
-            "load_avg_before": os.getloadavg(),
-        },
-        "args": asdict(args),
-    }
+    result: dict[str, Any] = {"machine": machine(), "args": asdict(args)}
     steps = [
         ("planning", "plan_batch / plan() against exhaustive search", measure_planning),
         ("env", "LaneChange-v0 against raw highway-fast-v0", measure_env),
