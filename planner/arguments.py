@@ -100,6 +100,27 @@ def add_arguments(parser: argparse.ArgumentParser, cls: type) -> None:
         parser.add_argument(_flag(f), help=text, **kw)
 
 
+def command_line(prog: str, args: Any, always: Sequence[str] = ()) -> str:
+    """The command that rebuilds ``args`` (an ``Args`` dataclass) through its flags: ``prog``
+    and every field that differs from its default, plus the fields named in ``always``."""
+    parts = [prog]
+    for f in dataclasses.fields(args):
+        if not f.init:
+            continue
+        value = getattr(args, f.name)
+        if value == f.default and f.name not in always:
+            continue
+        if isinstance(value, bool):
+            if value != f.default:
+                parts.append(_flag(f, bool(f.default)))
+            continue
+        if value is None:
+            continue
+        values = value if isinstance(value, (tuple, list)) else (value,)
+        parts += [_flag(f), *(str(v) for v in values)]
+    return " ".join(parts)
+
+
 def from_namespace(cls: type[T], ns: argparse.Namespace, **overrides: Any) -> T:
     """The dataclass ``cls`` from parsed flags (sequence flags become tuples), validated by its
     own ``__post_init__``; ``overrides`` replace parsed values."""

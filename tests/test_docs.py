@@ -7,7 +7,8 @@
   mark templates and are parsed with a dummy value.
 - Blocks marked ``<!-- docs: run -->`` are run as written (shell or Python), in a scratch
   working directory that sees the repository's ``benchmarks/`` and ``tests/``; they are the
-  cheap examples. The others say in their page how long they take.
+  cheap examples. Blocks marked ``<!-- docs: run tiny -->`` are run the same way with their
+  size flags (:data:`TINY`) made tiny. The others say in their page how long they take.
 - Every relative link points at a file that exists, and every ``#anchor`` at a heading.
 """
 
@@ -33,6 +34,9 @@ PAGES = sorted(
 )
 BIN = Path(sys.executable).parent
 RUN_MARK = "<!-- docs: run -->"
+TINY_MARK = "<!-- docs: run tiny -->"
+TINY = {"--episodes": "8", "--n": "3", "--timesteps": "300", "--eval-freq": "150"}
+"""Size flags a ``docs: run tiny`` block is run with instead of the documented values."""
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,7 @@ class Block:
     text: str
     run: bool
     ci: bool
+    tiny: bool = False
 
     def __str__(self) -> str:
         return f"{self.page.relative_to(ROOT)}:{self.line}"
@@ -68,8 +73,9 @@ def _blocks(page: Path) -> list[Block]:
             )
             text = "\n".join(x[indent:] for x in lines[start + 1 : j])
         out.append(
-            Block(page, start + 1, lang, text, before == RUN_MARK, before.startswith("<!-- ci:"))
-        )
+            Block(page, start + 1, lang, text, before in (RUN_MARK, TINY_MARK),
+                  before.startswith("<!-- ci:"), before == TINY_MARK)
+        )  # fmt: skip
         i = j + 1
     return out
 
@@ -119,6 +125,15 @@ def _check_parses(argv: list[str]) -> None:
         parser = argparse.ArgumentParser()
         add_arguments(parser, module.Args)
         from_namespace(module.Args, parser.parse_args(args[1:]))
+    elif prog == ".venv/bin/python" and args[:1] == ["benchmarks/report.py"]:
+        sys.path.insert(0, str(ROOT / "benchmarks"))
+        import argparse
+
+        import report
+
+        parser = argparse.ArgumentParser()
+        add_arguments(parser, report.Args)
+        from_namespace(report.Args, parser.parse_args(args[1:]))
     elif prog == ".venv/bin/ray":  # the cluster page's `ray start` / `ray stop`
         pytest.importorskip("ray", reason="the ray extra is not installed")
         from ray.scripts.scripts import cli
@@ -141,6 +156,15 @@ def test_every_documented_command_parses(block):
         except SystemExit as exc:
             if exc.code != 0:  # --help exits with 0
                 pytest.fail(f"{block}: {' '.join(argv)} does not parse (exit {exc.code})")
+
+
+def _shrink(argv: list[str]) -> list[str]:
+    """``argv`` with the values of :data:`TINY`'s size flags replaced by tiny ones."""
+    out = list(argv)
+    for i, word in enumerate(out[:-1]):
+        if word in TINY:
+            out[i + 1] = TINY[word]
+    return out
 
 
 def _scratch(tmp_path: Path) -> Path:
@@ -177,14 +201,25 @@ def test_marked_examples_run_as_written(block, tmp_path):
         ]
     else:
         assert block.lang == "bash", f"{block}: only bash and python blocks can be run"
-        results = [_run(argv, cwd) for argv in _commands(block)]
+        commands = _commands(block)
+        if block.tiny:
+            commands = [_shrink(argv) for argv in commands]
+        results = [_run(argv, cwd) for argv in commands]
     for res in results:
         assert res.returncode == 0, f"{block}:\n{res.stdout[-2000:]}\n{res.stderr[-2000:]}"
 
 
 def test_some_examples_are_run():
     pages = {b.page.name for b in RUN}
-    assert {"README.md", "personalization.md"} <= pages
+    assert {"README.md", "personalization.md", "results.md", "cluster.md"} <= pages
+    assert any(b.tiny for b in RUN)
+    assert _shrink(["x", "--episodes", "10000", "--out", "r"]) == [
+        "x",
+        "--episodes",
+        "8",
+        "--out",
+        "r",
+    ]
 
 
 def _slug(heading: str) -> str:

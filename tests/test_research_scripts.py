@@ -16,15 +16,18 @@ SCRIPTS = sorted(p.stem for p in RESEARCH.glob("*.py"))
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 20
+    assert len(SCRIPTS) == 23
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
 
 
-def test_closed_loop(capsys):
-    assert load_script("closed_loop").main(["--n", "2"]) == 0
+def test_closed_loop(tmp_path, capsys):
+    out = tmp_path / "c.json"
+    assert load_script("closed_loop").main(["--n", "2", "--json", str(out)]) == 0
     assert "simulate" in capsys.readouterr().out
+    rows = json.loads(out.read_text())["rows"]
+    assert len(rows) == 6 and all(r["episodes"] == 2 for r in rows)
 
 
 def test_planner_targets(tmp_path, capsys):
@@ -36,10 +39,32 @@ def test_planner_targets(tmp_path, capsys):
     assert json.loads(out.read_text())["n_random"] == 200
 
 
-def test_planner_training_speed(capsys):
-    argv = ["--epochs", "1", "--threads", "1", "--rows", "200"]
+def test_planner_training_speed(tmp_path, capsys):
+    out = tmp_path / "t.json"
+    argv = ["--epochs", "1", "--threads", "1", "--rows", "200", "--json", str(out)]
     assert load_script("planner_training_speed").main(argv) == 0
     assert "threads 1:" in capsys.readouterr().out
+    assert json.loads(out.read_text())["rows"][0]["threads"] == 1
+
+
+def test_dataset_summary(tmp_path, capsys):
+    out = tmp_path / "d.json"
+    assert load_script("dataset_summary").main(["--json", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert [(r["profile"], r["rows"]) for r in rows] == [
+        ("baseline", 25725), ("comfort", 5000), ("mobility", 5000),
+    ]  # fmt: skip
+    assert all(0 < r["feasible"] <= 1 for r in rows)
+
+
+def test_scenario_summary(tmp_path, capsys):
+    out, plot = tmp_path / "s.json", tmp_path / "s.png"
+    argv = ["--n", "8", "--json", str(out), "--plot", str(plot)]
+    assert load_script("scenario_summary").main(argv) == 0
+    sources = json.loads(out.read_text())["sources"]
+    assert set(sources) == {"highway", "synthetic"} and sources["synthetic"]["n"] == 8
+    assert sum(sources["synthetic"]["speed_band_counts"]) == 8
+    assert plot.stat().st_size > 0
 
 
 def test_personalize_synthetic(tmp_path, capsys):
@@ -82,7 +107,9 @@ def test_gate_variants(tmp_path):
 
 def test_compare_sb3_renders_and_trains(tmp_path):
     script = load_script("compare_sb3")
-    rows = str(ROOT / "benchmarks" / "results" / "sb3_comparison.json")
+    committed = json.loads((ROOT / "docs" / "results" / "sb3_comparison.json").read_text())
+    rows = str(tmp_path / "rows.json")
+    (tmp_path / "rows.json").write_text(json.dumps(committed["results"]["rows"]))
     assert script.main(["--from-json", rows, "--out", str(tmp_path / "r")]) == 0
     assert "study `main`" in (tmp_path / "r.md").read_text()
     argv = ["--study", "seeds", "--profiles", "comfort", "--timesteps", "1100"]
@@ -108,9 +135,11 @@ def test_zoo_yardstick_on_a_run_laid_out_like_the_zoos(tmp_path, capsys):
     run = tmp_path / "td3" / "LaneChange-v0_1"
     run.mkdir(parents=True)
     train(tiny).model.save(run / "LaneChange-v0.zip")
-    argv = ["--run", str(run), "--algo", "td3", "--profile", "comfort"]
+    out = tmp_path / "y.json"
+    argv = ["--run", str(run), "--algo", "td3", "--profile", "comfort", "--json", str(out)]
     assert load_script("zoo_yardstick").main(argv) == 0
     assert "mean_abs_sx_error" in capsys.readouterr().out
+    assert json.loads(out.read_text())["yardstick"]["n"] == 2000
     with pytest.raises(SystemExit, match="no LaneChange-v0.zip"):
         load_script("zoo_yardstick").main(
             ["--run", str(tmp_path), "--algo", "td3", "--profile", "comfort"]
@@ -169,9 +198,12 @@ def test_planning_spread(tmp_path, capsys):
     assert "runs meeting the target" in capsys.readouterr().out
 
 
-def test_plan_batch_memory(capsys):
-    assert load_script("plan_batch_memory").main(["--rows", "3000", "--models", "benchmark-1"]) == 0
+def test_plan_batch_memory(tmp_path, capsys):
+    out = tmp_path / "m.json"
+    argv = ["--rows", "3000", "--models", "benchmark-1", "--json", str(out)]
+    assert load_script("plan_batch_memory").main(argv) == 0
     assert "| benchmark-1 | 3000 |" in capsys.readouterr().out
+    assert json.loads(out.read_text())["rows"][0]["rows"] == 3000
 
 
 def test_kill_study(tmp_path, capsys):
@@ -258,3 +290,14 @@ def test_peer_comparison(tmp_path, capsys):
     md2 = tmp_path / "again.md"
     assert script.main(["--render", str(out), "--markdown", str(md2)]) == 0
     assert md2.read_text() == md.read_text()
+
+
+def test_artifact_provenance_lists_every_shipped_model(tmp_path, capsys):
+    out = tmp_path / "a.json"
+    assert load_script("artifact_provenance").main(["--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert {a["name"] for a in doc["artifacts"]} == set(SHIPPED)
+    assert all(len(a["sha256"]) == 64 for a in doc["artifacts"]) and doc["retrained"] == []
+    with pytest.raises(SystemExit):
+        load_script("artifact_provenance").main(["--retrain", "nope"])
+    assert "'nope' is not a shipped model" in capsys.readouterr().err

@@ -1,6 +1,6 @@
 """Choose the SB3 algorithm and settings by measurement: same budget, same seeds, the yardstick.
 
-    .venv/bin/python benchmarks/research/compare_sb3.py --out benchmarks/results/sb3_comparison
+    .venv/bin/python benchmarks/research/compare_sb3.py --out results/sb3_comparison
     .venv/bin/python benchmarks/research/compare_sb3.py --study main --profiles comfort --timesteps 5000
 
 Each variant is one :class:`planner.agents.config.Args` change from the defaults, trained for the

@@ -1,7 +1,7 @@
 """The cubic and the quintic lane change side by side on the same scenarios (issue 16's target:
 the quintic optimum's duration against the cubic's, for each profile).
 
-    .venv/bin/python benchmarks/research/family_comparison.py --json benchmarks/results/family_comparison.json
+    .venv/bin/python benchmarks/research/family_comparison.py --json results/family_comparison.json
     .venv/bin/python benchmarks/research/family_comparison.py --episodes 2000
 
 Runs the comparison study (:func:`planner.evaluation.study.run_study`) once per family on the same

@@ -1,7 +1,7 @@
 """Kill ``lc-planner benchmark`` at random moments and check what it leaves (issue 17's target:
 50 SIGKILLs, 0 broken or absent outputs, 0 stray entries after the next run).
 
-    .venv/bin/python benchmarks/research/kill_study.py --kills 50 --json benchmarks/results/kill_study.json
+    .venv/bin/python benchmarks/research/kill_study.py --kills 50 --json results/kill_study.json
     .venv/bin/python benchmarks/research/kill_study.py --kills 2 --episodes 2000
 
 A complete result is written first. Then each round starts a study into the same ``--out`` and

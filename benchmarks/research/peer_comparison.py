@@ -1,7 +1,7 @@
 """The paper's planners, both trajectory families and the CommonRoad reactive planner side by
 side (issue 16, item 4): mean duration against mean peak a_y and jerk, per policy.
 
-    .venv/bin/python benchmarks/research/peer_comparison.py --json benchmarks/results/peer_comparison.json --figure docs/figures/peer_comparison.png --markdown benchmarks/results/peer_comparison.md
+    .venv/bin/python benchmarks/research/peer_comparison.py --json results/peer_comparison.json --figure results/peer_comparison.png --markdown results/peer_comparison.md
     .venv/bin/python benchmarks/research/peer_comparison.py --episodes 20 --traffic synthetic
 
 Needs the ``commonroad`` extra. For each traffic source it runs, on the same seeded scenarios,

@@ -1,6 +1,6 @@
 """How firm the planning ratios of ``lc-planner perf`` are: its planning pass, repeated (issue 14).
 
-    .venv/bin/python benchmarks/research/planning_spread.py --json benchmarks/results/planning_spread.json
+    .venv/bin/python benchmarks/research/planning_spread.py --json results/planning_spread.json
     .venv/bin/python benchmarks/research/planning_spread.py --runs 2 --scenarios 500 --single-calls 50
 
 This machine's speed drifts by tens of percent within a minute, so one harness run is one draw.

@@ -3,7 +3,7 @@ ones, when the lane changes are flown as quintics? (issue 16: "ship the quintic 
 if they add value")
 
     .venv/bin/lc-planner train --models benchmark-1 benchmark-2 benchmark-3 --family quintic --out results/quintic-benchmarks
-    .venv/bin/python benchmarks/research/quintic_benchmarks.py --models results/quintic-benchmarks --json benchmarks/results/quintic_benchmarks.json
+    .venv/bin/python benchmarks/research/quintic_benchmarks.py --models results/quintic-benchmarks --json results/quintic_benchmarks.json
 
 On ``LaneChange-v0``'s synthetic scenarios of ``reset(seed=i)``, i < ``--episodes`` (as
 ``lc-planner scenarios`` draws them), each benchmark's

@@ -1,6 +1,6 @@
 """Memory of reading a large record file (issue 17: a 10⁶-row CSV took 1.55 GB to read).
 
-    .venv/bin/python benchmarks/research/record_reading_memory.py --json benchmarks/results/record_reading_memory.json
+    .venv/bin/python benchmarks/research/record_reading_memory.py --json results/record_reading_memory.json
     .venv/bin/python benchmarks/research/record_reading_memory.py --rows 100000
 
 Writes a CSV of ``--rows`` valid lane changes (the personalization schema, a driver id and a

@@ -1,6 +1,6 @@
 """Render the docs' example frames of ``LaneChange-v0`` (``render_mode="rgb_array"``).
 
-    .venv/bin/python benchmarks/research/render_frames.py --out docs/figures
+    .venv/bin/python benchmarks/research/render_frames.py --out results/frames
 
 Writes ``highway_frame.png`` (highway traffic, ``safety_check="simulate"``, action −1: the
 shortest lane change of the range, drawn at the end of the closed loop) and
@@ -24,7 +24,7 @@ from planner.io import atomic_path, check_output_path
 class Args:
     """Where the frames go and which scenarios they show."""
 
-    out: str = arg("docs/figures", "output directory for the PNGs")
+    out: str = arg("results/frames", "output directory for the PNGs")
     highway_seed: int | None = arg(None, "highway reset seed (default: the first that collides)")
     synthetic_seed: int = arg(0, "synthetic reset seed")
 

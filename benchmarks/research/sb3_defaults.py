@@ -1,6 +1,6 @@
 """SB3 PPO, SAC and TD3 with SB3's default hyperparameters on the scaled observation (issue 13).
 
-    .venv/bin/python benchmarks/research/sb3_defaults.py --json benchmarks/results/sb3_defaults.json
+    .venv/bin/python benchmarks/research/sb3_defaults.py --json results/sb3_defaults.json
     .venv/bin/python benchmarks/research/sb3_defaults.py --algos ppo --steps 40000 --curve 10000
     .venv/bin/python benchmarks/research/sb3_defaults.py --algos ppo --steps 2000 --yardstick 200
 

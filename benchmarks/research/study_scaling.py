@@ -1,7 +1,7 @@
 """Sharded studies: speed-up over worker processes and Ray, identical outputs, bounded memory
 (issue 15's targets).
 
-    .venv/bin/python benchmarks/research/study_scaling.py --json benchmarks/results/study_scaling.json
+    .venv/bin/python benchmarks/research/study_scaling.py --json results/study_scaling.json
     .venv/bin/python benchmarks/research/study_scaling.py --highway-episodes 200 --synthetic-episodes 20000
 
 Each measurement is one ``lc-planner benchmark`` process (every policy, no figures), timed from

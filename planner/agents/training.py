@@ -27,7 +27,7 @@ from __future__ import annotations
 import importlib.util
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import gymnasium
@@ -43,8 +43,10 @@ from planner.agents.callback import ScenarioEvalCallback
 from planner.agents.config import DEFAULT_TIMESTEPS, Args
 from planner.agents.envs import ENV_SPEC, make_training_env
 from planner.agents.policy import ObservationAffine, algorithm_class, fold_vecnormalize
+from planner.arguments import command_line
 from planner.evaluation.yardstick import yardstick_metrics, yardstick_scenarios
 from planner.io import claim_output, release_output
+from planner.provenance import provenance
 
 __all__ = ["Args", "TrainResult", "train", "summary", "DEFAULT_TIMESTEPS"]
 
@@ -215,6 +217,16 @@ def _train(args: Args, name: str, env_kwargs: dict[str, Any]) -> TrainResult:
             model, args.profile, yardstick_scenarios(lane_width=args.lane_width), args.lane_width
         ),
         "versions": _library_versions(),
+        # out and the progress bar do not change the weights; the seed and threads always shown.
+        "provenance": provenance(
+            command_line(
+                "lc-planner train-agent",
+                replace(args, out=None, progress=True),
+                always=("profile", "seed", "threads"),
+            ),
+            {"seed": args.seed},
+            args.threads,
+        ),  # fmt: skip
     }
     model.lc_name = name
     if args.out is not None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 DEFAULT_OUT = "models"
 
@@ -91,16 +92,46 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--huber-delta", type=float, default=None, help="Huber delta (default: 1.0)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default: 1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help=(
+            "train the models twice at a tiny size (sizes not given: --n-baseline 400 "
+            "--n-comfort 200 --n-mobility 200 --max-epochs 3) into temporary directories and "
+            "exit 1 unless the weights are byte-identical; writes nothing"
+        ),
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
+    if args.check:
+        return _check(args)
+    return _train(args)
 
+
+def _check(args: argparse.Namespace) -> int:
+    from planner.reproducibility import TINY_PLANNERS, report, train_twice
+
+    for key, value in TINY_PLANNERS.items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
+
+    def train(out: Path) -> None:
+        _train(argparse.Namespace(**{**vars(args), "out": str(out), "figures": None,
+                                     "no_progress": True}))  # fmt: skip
+
+    same, text = report(*train_twice(train))
+    print(text)
+    return 0 if same else 1
+
+
+def _train(args: argparse.Namespace) -> int:
     from lc_env.validation import require_int
     from planner.catalog import load
     from planner.io import claim_output
     from planner.plotting import plot_training
+    from planner.provenance import provenance
     from planner.training import DataSpec, GateConfig, TrainConfig, train_models
     from planner.training.recipe import STAGE1, check_stage1
     from planner.training.summary import summary_rows, table
@@ -152,6 +183,11 @@ def run(args: argparse.Namespace) -> int:
         if not (name == STAGE1 and args.stage1 is not None):
             # A reused stage 1 keeps the provenance it came with: it was not trained here.
             planner.metadata["reproduce"] = _reproduce_command(args, name)
+            planner.metadata["provenance"] = provenance(
+                planner.metadata["reproduce"],
+                {"seed": args.seed, "data_seed": args.data_seed, "split_seed": args.split_seed},
+                args.threads,
+            )
         planner.save(out / name)
     print(table(summary_rows(models)))
     print(f"trained {len(models)} model(s) in {wall:.1f} s wall time -> {out}/")
@@ -168,6 +204,7 @@ def run(args: argparse.Namespace) -> int:
 def _reproduce_command(args: argparse.Namespace, name: str) -> str:
     parts = ["lc-planner", "train", "--models", name, "--seed", str(args.seed)]
     parts += ["--data-seed", str(args.data_seed), "--split-seed", str(args.split_seed)]
+    parts += ["--threads", str(args.threads)]
     if args.stage1 is not None:
         parts += ["--stage1", str(args.stage1)]
     if args.p_hidden:

@@ -27,6 +27,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     add_arguments(p, Args)
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help=(
+            "train twice for at most 400 steps (evaluating every 200 on 50 scenarios) into "
+            "temporary directories and exit 1 unless the weights are byte-identical; writes "
+            "nothing"
+        ),
+    )
     p.set_defaults(func=run)
 
 
@@ -35,6 +44,8 @@ def run(args: argparse.Namespace) -> int:
     from planner.agents.training import summary, train
     from planner.arguments import from_namespace
 
+    if args.check:
+        return _check(args)
     if args.out is None:
         args.out = f"models/sb3-{args.profile}"
     config = from_namespace(Args, args)
@@ -42,3 +53,24 @@ def run(args: argparse.Namespace) -> int:
     print(summary(result.metadata))
     print(f"agent -> {config.out}")
     return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from planner.agents.config import Args
+    from planner.agents.training import train
+    from planner.arguments import from_namespace
+    from planner.reproducibility import TINY_AGENT_STEPS, report, train_twice
+
+    steps = min(args.timesteps, TINY_AGENT_STEPS)
+    tiny = {"timesteps": steps, "learning_starts": min(args.learning_starts, steps // 2),
+            "eval_freq": min(args.eval_freq, steps // 2), "eval_episodes": 50,
+            "progress": False, "tensorboard": None}  # fmt: skip
+
+    def run_once(out: Path) -> None:
+        train(from_namespace(Args, args, **tiny, out=str(out / "agent")))
+
+    same, text = report(*train_twice(run_once))
+    print(text)
+    return 0 if same else 1
