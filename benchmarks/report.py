@@ -11,7 +11,8 @@ generated blocks and values from those files (``benchmarks/report_render.py``).
 A section is one or more commands of this repository (``lc-planner ...`` or a research
 script), run in a scratch directory; its file records the commands, the date, the machine
 (cores, CPU model, load average before and after), the library versions, the thread settings
-and the wall time beside the numbers. Sections that time something (``timing``) run last, one
+and the wall time beside the numbers. Each command's messages and progress bars show as it
+runs (its standard error passes through). Sections that time something (``timing``) run last, one
 at a time, after the others, and say so; run them on an otherwise idle machine.
 
 By default everything goes under the ignored ``results/report/``: the section files, the
@@ -27,7 +28,6 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import shlex
 import shutil
 import subprocess
@@ -45,7 +45,7 @@ import report_render  # noqa: E402
 from lc_env.validation import require_choice  # noqa: E402
 from planner.arguments import arg, parse  # noqa: E402
 from planner.io import atomic_write_text, write_json  # noqa: E402
-from planner.provenance import cpu_model, versions  # noqa: E402
+from planner.provenance import machine, versions  # noqa: E402
 
 ROOT = report_render.ROOT
 FORMAT_VERSION = 1
@@ -148,7 +148,7 @@ SECTIONS: tuple[Section, ...] = (
         "highway_study",
         "the comparison study on 10,000 highway-env scenarios",
         (Run(("lc-planner", "benchmark", "--traffic", "highway", "--workers", "2", "--out",
-              "{tmp}/study", "--no-figures", "--no-progress"),
+              "{tmp}/study", "--no-figures"),
              ("lc-planner", "benchmark", "--traffic", "highway", "--episodes", "20",
               "--out", "{tmp}/study", "--no-figures", "--no-progress"),
              {"summary": "study/summary.json", "run": "study/run.json"}),),
@@ -164,7 +164,7 @@ SECTIONS: tuple[Section, ...] = (
         "peer_comparison",
         "the CommonRoad reactive planner beside every policy, both families",
         (Run(_script("peer_comparison", "--json", "{tmp}/peer.json", "--figure",
-                     "{tmp}/peer_comparison.png", "--no-progress"),
+                     "{tmp}/peer_comparison.png"),
              _script("peer_comparison", "--episodes", "4", "--json", "{tmp}/peer.json",
                      "--no-progress"),
              {"peer": "peer.json"}),),
@@ -244,7 +244,7 @@ SECTIONS: tuple[Section, ...] = (
         "quintic_benchmarks",
         "Benchmarks 1-3 trained on the quintic's optimum against the shipped cubic ones",
         (Run(("lc-planner", "train", "--models", "benchmark-1", "benchmark-2", "benchmark-3",
-              "--family", "quintic", "--out", "{tmp}/models", "--no-progress"),
+              "--family", "quintic", "--out", "{tmp}/models"),
              ("lc-planner", "train", "--models", "benchmark-1", "benchmark-2", "benchmark-3",
               "--family", "quintic", "--out", "{tmp}/models", "--no-progress",
               "--n-baseline", "400", "--n-comfort", "200", "--n-mobility", "200",
@@ -384,6 +384,8 @@ class Args:
     def __post_init__(self) -> None:
         for name in self.only:
             require_choice("only", name, tuple(BY_NAME))
+        if self.out is not None and Path(self.out).exists() and not Path(self.out).is_dir():
+            raise ValueError(f"out must be a directory, got the file {self.out!r}")
         if self.quick and self.publish:
             raise ValueError("--quick numbers are not the documented ones: not with --publish")
 
@@ -421,11 +423,13 @@ def run_section(section: Section, quick: bool, out_dir: Path, figures_dir: Path 
             commands.append(_shown(words))
             print(f"[{section.name}] {_shown(words)}", flush=True)
             t_run = time.perf_counter()
-            res = subprocess.run(_argv(words, tmp), cwd=ROOT, env=env, capture_output=True,
+            # stdout is kept (some sections record it); stderr passes through, so a long
+            # command's progress bars and its error messages show as it runs.
+            res = subprocess.run(_argv(words, tmp), cwd=ROOT, env=env, stdout=subprocess.PIPE,
                                  text=True)  # fmt: skip
             run_seconds.append(round(time.perf_counter() - t_run, 1))
             if res.returncode not in run.ok_codes:
-                tail = (res.stderr or res.stdout).strip().splitlines()[-5:]
+                tail = res.stdout.strip().splitlines()[-5:]
                 raise RuntimeError(
                     f"{section.name}: exit {res.returncode}: {_shown(words)}\n" + "\n".join(tail)
                 )
@@ -444,13 +448,11 @@ def run_section(section: Section, quick: bool, out_dir: Path, figures_dir: Path 
             "date": started.isoformat(timespec="seconds"),
             "wall_seconds": round(time.perf_counter() - t0, 1),
             "run_seconds": run_seconds,
-            "machine": {
-                "cores": os.cpu_count(),
-                "cpu_model": cpu_model(),
-                "platform": platform.platform(),
+            "machine": machine()
+            | {
                 "load_before": [round(x, 2) for x in load_before],
                 "load_after": [round(x, 2) for x in os.getloadavg()],
-            },
+            },  # fmt: skip
             "threads": {k: env[k] for k in THREADS},
             "versions": versions(EXTRA_LIBRARIES),
             "results": results,
@@ -500,7 +502,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     default = ("docs/results" if args.publish else
                "results/report-quick" if args.quick else "results/report")  # fmt: skip
-    out_dir = (ROOT / (args.out or default)).resolve()
+    out_dir = Path(args.out).resolve() if args.out else ROOT / default
     figures_dir = ROOT / "docs" / "figures" if args.publish else out_dir / "figures"
     failed = []
     if not args.render_only:

@@ -24,6 +24,7 @@ the JSON, no measuring: ``benchmarks/report.py`` runs the studies.
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import json
 import re
@@ -284,7 +285,15 @@ def _native_row(r: dict, n: int = 4096) -> dict:
     )
 
 
+def _adapter_slowdown(r: dict) -> str:
+    rows = r["speed"]["rows"]
+    sb3 = next(x for x in rows if x["backend"] == "sb3-native")
+    native = next(x for x in rows if x["backend"] == "native" and x["num_envs"] == sb3["num_envs"])
+    return f"{native['eps_per_s'] / sb3['eps_per_s']:.0f}"
+
+
 VECTOR_FACTS: dict[str, Callable[[dict], str]] = {
+    "adapter_slowdown": _adapter_slowdown,
     "millions": lambda r: f"{_native_row(r)['eps_per_s'] / 1e6:.1f} million",
 }
 
@@ -323,7 +332,7 @@ SB3_DEFAULTS_FACTS: dict[str, Callable[[dict], str]] = {
 
 
 def sb3_agents_table(r: dict) -> str:
-    return load_script("sb3_report").markdown(r["agents"])
+    return _renderer_module("sb3_report").markdown(r["agents"])
 
 
 def _sb3_study(study: str) -> Callable[[dict], str]:
@@ -332,7 +341,7 @@ def _sb3_study(study: str) -> Callable[[dict], str]:
         seeds = sorted({x["seed"] for x in rows})
         steps = sorted({x["timesteps"] for x in rows})
         head = f"**Study** `{study}` ({', '.join(f'{n}' for n in steps)} steps, seeds {seeds})\n\n"
-        return head + load_script("compare_sb3").markdown(rows)
+        return head + _renderer_module("compare_sb3").markdown(rows)
 
     return render
 
@@ -433,16 +442,6 @@ def vector_table(r: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _adapter_slowdown(r: dict) -> str:
-    rows = r["speed"]["rows"]
-    sb3 = next(x for x in rows if x["backend"] == "sb3-native")
-    native = next(x for x in rows if x["backend"] == "native" and x["num_envs"] == sb3["num_envs"])
-    return f"{native['eps_per_s'] / sb3['eps_per_s']:.0f}"
-
-
-VECTOR_FACTS["adapter_slowdown"] = _adapter_slowdown
-
-
 def scaling_highway(r: dict) -> str:
     h = r["scaling"]["highway"]
     n = r["scaling"]["args"]["highway_episodes"]
@@ -475,12 +474,6 @@ def scaling_synthetic(r: dict) -> str:
 def _parquet_gain(r: dict, key: str) -> str:
     sc = r["scaling"]
     return f"{sc['synthetic'][key] / sc['synthetic_parquet'][key]:.2f}"
-
-
-SCALING_FACTS_MORE: dict[str, Callable[[dict], str]] = {
-    "parquet_faster": lambda r: _parquet_gain(r, "seconds"),
-    "parquet_smaller": lambda r: _parquet_gain(r, "records_bytes"),
-}
 
 
 def _memory_peak_range(r: dict) -> str:
@@ -674,6 +667,8 @@ PERSONALIZE_FACTS: dict[str, Callable[[dict], str]] = {
 
 
 SCALING_FACTS: dict[str, Callable[[dict], str]] = {
+    "parquet_faster": lambda r: _parquet_gain(r, "seconds"),
+    "parquet_smaller": lambda r: _parquet_gain(r, "records_bytes"),
     "identical": lambda r: (
         "byte-identical" if all(r["scaling"]["identical"].values()) else "**differing**"
     ),
@@ -798,7 +793,7 @@ def shipped_planners_table(r: dict) -> str:
 
 
 def planner_targets_report(r: dict) -> str:
-    text = load_script("planner_targets").report(r["targets"], None)
+    text = _renderer_module("planner_targets").report(r["targets"], None)
     return text.split("\n", 2)[2] + "\n"  # without the models directory (a local path)
 
 
@@ -904,8 +899,14 @@ def load_script(name: str) -> ModuleType:
     return module
 
 
+@functools.cache
+def _renderer_module(name: str) -> ModuleType:
+    """A research script whose renderer a block uses, loaded once per process."""
+    return load_script(name)
+
+
 def _peer_table(r: dict) -> str:
-    return load_script("peer_comparison").table(r["peer"])
+    return _renderer_module("peer_comparison").table(r["peer"])
 
 
 BLOCKS: dict[str, dict[str, Callable[[dict], str]]] = {
@@ -947,7 +948,7 @@ FACTS: dict[str, dict[str, Callable[[dict], str]]] = {
     "vector_env_speed": VECTOR_FACTS,
     "planning_spread": SPREAD_FACTS,
     "personalize_records": PERSONALIZE_FACTS,
-    "study_scaling": {**SCALING_FACTS, **SCALING_FACTS_MORE},
+    "study_scaling": SCALING_FACTS,
     "peer_comparison": PEER_FACTS,
     "quintic_benchmarks": QUINTIC_FACTS,
     "sb3_defaults": SB3_DEFAULTS_FACTS,

@@ -50,7 +50,10 @@ def test_a_failed_command_keeps_the_earlier_file_and_exits_1(tmp_path, monkeypat
     assert "datasets: exit 3" in capsys.readouterr().err
 
 
-def test_publish_refuses_quick_numbers():
+def test_publish_refuses_quick_numbers(tmp_path):
+    (tmp_path / "a-file").write_text("")
+    with pytest.raises(ValueError, match="out must be a directory"):
+        report.Args(out=str(tmp_path / "a-file"))
     with pytest.raises(ValueError, match="--quick"):
         report.Args(quick=True, publish=True)
     with pytest.raises(ValueError, match="only"):
