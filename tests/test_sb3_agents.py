@@ -77,6 +77,9 @@ def test_tiny_training_end_to_end(tiny, algo):
     obs, _ = env.reset(seed=1)
     action, state = result.model.predict(obs, deterministic=True)
     assert state is None and _in_action_space(env, action)
+    # Without TensorBoard the run logs to no directory (SB3's default logger would have made an
+    # empty SB3-<date> directory in the temporary directory).
+    assert result.model.logger.get_dir() is None
 
 
 @pytest.mark.slow

@@ -25,6 +25,7 @@ and ``gamma`` has no effect (set to 0 to say so). torch runs on ``threads`` CPU 
 from __future__ import annotations
 
 import importlib.util
+import sys
 import time
 import warnings
 from dataclasses import dataclass, field, replace
@@ -48,6 +49,7 @@ with requires("agents", "training an SB3 agent"):
     import stable_baselines3
     import torch
     from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.logger import HumanOutputFormat, KVWriter, Logger
     from stable_baselines3.common.noise import NormalActionNoise
     from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
@@ -105,6 +107,15 @@ def _build_model(args: Args, venv: Any) -> Any:
         return cls("MlpPolicy", venv, ent_coef=sac_ent, **off_policy, **common)
     noise = NormalActionNoise(np.zeros(1), np.full(1, args.action_noise))
     return cls("MlpPolicy", venv, action_noise=noise, **off_policy, **common)
+
+
+def _set_logger(args: Args, model: Any) -> None:
+    """Without TensorBoard, a logger that writes nowhere but stdout (when verbose): SB3's own
+    default makes an empty ``SB3-<date>`` directory in the temporary directory on every
+    ``learn()``, one per run, never removed."""
+    if args.tensorboard is None:
+        outputs: list[KVWriter] = [HumanOutputFormat(sys.stdout)] if args.verbose else []
+        model.set_logger(Logger(folder=None, output_formats=outputs))
 
 
 def _library_versions() -> dict[str, str]:
@@ -195,6 +206,7 @@ def _train(args: Args, name: str, env_kwargs: dict[str, Any]) -> TrainResult:
     venv, eval_env = _make_envs(args, env_kwargs)
     try:
         model = _build_model(args, venv)
+        _set_logger(args, model)
         callback = ScenarioEvalCallback(
             eval_env,
             eval_seed=args.seed + EVAL_SEED_OFFSET,
