@@ -67,6 +67,7 @@ def _crafted_v1_agent(tmp_path):
     return crafted.parent, marker
 
 
+@pytest.mark.slow
 def test_a_pickle_payload_runs_through_no_loading_entry_point(tmp_path, capsys):
     agent, marker = _crafted_v1_agent(tmp_path)
     for path in (agent, agent / "model.zip", agent / "agent.json"):

@@ -36,6 +36,7 @@ def test_train_writes_all_models_table_and_figures(trained, capsys):
     assert (figs / "fig3-planner-pcomf.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_train_reuses_a_stage1_bit_for_bit(trained, tmp_path, capsys):
     out, _ = trained
     argv = [
@@ -66,6 +67,7 @@ def test_train_reuses_a_stage1_bit_for_bit(trained, tmp_path, capsys):
     )
 
 
+@pytest.mark.slow
 def test_train_refuses_a_stage1_of_other_data(trained, tmp_path, capsys):
     out, _ = trained
     argv = ["train", "--models", "planner-pcomf", "--stage1", str(out / "benchmark-1")]
@@ -79,6 +81,7 @@ def test_train_refuses_a_stage1_of_other_data(trained, tmp_path, capsys):
     assert "single-head planner" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_plan_with_a_model_path(trained, capsys):
     out, _ = trained
     assert main(["plan", "--model", str(out / "planner-pcomf")]) == 0

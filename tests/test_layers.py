@@ -10,6 +10,7 @@ inside functions included, so a lazy import cannot hide a broken rule.
 from __future__ import annotations
 
 import ast
+import functools
 import re
 import subprocess
 import sys
@@ -59,10 +60,17 @@ def _modules() -> dict[str, Path]:
 MODULES = _modules()
 
 
+@functools.cache
+def _tree(path: Path) -> ast.Module:
+    """The parsed file, parsed once for all the rules."""
+    return ast.parse(path.read_text(encoding="utf-8"))
+
+
+@functools.cache
 def _imports(path: Path) -> list[tuple[int, str]]:
     """(line, module) of every import in the file, wherever it stands."""
     found = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in ast.walk(_tree(path)):
         if isinstance(node, ast.Import):
             found += [(node.lineno, alias.name) for alias in node.names]
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
@@ -227,7 +235,7 @@ def _guards(tree: ast.AST) -> list[tuple[str, int, int]]:
 def _guarded_imports(path: Path) -> tuple[list[tuple[int, str, str | None, bool]], set[str]]:
     """((line, module, the extra of its requires block or None, at module level) of every
     import, the extras the file guards)."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
+    tree = _tree(path)
     guards = _guards(tree)
     top = {  # statements at module level, those of a module-level with block included
         id(node)

@@ -106,6 +106,7 @@ def test_given_scenario_on_a_highway_env_renders_the_plot():
     env.close()
 
 
+@pytest.mark.slow
 def test_cli_render_writes_a_gif(tmp_path, capsys):
     from PIL import Image
 
