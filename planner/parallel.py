@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import logging
 import os
 import signal
@@ -150,12 +151,13 @@ def start_ray(address: str, cpus: int) -> bool:
         path = os.pathsep.join(p for p in sys.path if p and os.path.isdir(p))
         kwargs |= {"address": "local", "num_cpus": cpus,
                    "runtime_env": {"env_vars": {"PYTHONPATH": path}}}  # fmt: skip
+    target = address or os.environ.get("RAY_ADDRESS", "")
+    # A ray:// address goes through Ray Client, which needs grpc (the ray[client] extra): asked
+    # up front, so the refusal does not depend on the wording of Ray's own error.
+    if target.startswith("ray://") and importlib.util.find_spec("grpc") is None:
+        raise ValueError(f"--ray {target}: Ray Client needs pip install 'ray[client]'")
     try:
         ray.init(**kwargs)
     except (ConnectionError, RuntimeError, ValueError) as exc:
-        if "ray[client]" in str(exc) or "Ray Client requires" in str(exc):
-            raise ValueError(
-                f"--ray {address}: Ray Client needs pip install 'ray[client]'"
-            ) from None
         raise ValueError(f"--ray: cannot use the Ray cluster at {address!r} ({exc})") from None
     return True

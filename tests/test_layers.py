@@ -359,3 +359,20 @@ def test_no_module_imports_itself_through_others():
                     seen.add(nxt)
                     stack.append((nxt, (*path, nxt)))
     assert circles == []
+
+
+FUNCTION_LINES_MAX = 100
+"""Longest function (decorators excluded, docstring included) any installed module may hold."""
+
+
+def test_no_function_is_longer_than_the_limit():
+    # A function that long holds several steps that want names of their own; the limit keeps
+    # each rule in a piece one can read whole.
+    long = [
+        f"{path.relative_to(ROOT)}:{node.lineno} {node.name} has {length} lines"
+        for path in MODULES.values()
+        for node in ast.walk(_tree(path))
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
+        and (length := node.end_lineno - node.lineno + 1) > FUNCTION_LINES_MAX
+    ]
+    assert long == []

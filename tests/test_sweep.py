@@ -141,3 +141,25 @@ def test_sweep_ray_without_the_extra_says_how_to_install_it(tmp_path, capsys, mo
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pip install -e '.[ray]'" in err[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_ray_client_address_without_grpc_says_which_extra_before_ray_starts(monkeypatch):
+    # Ray Client (a ray:// address) needs grpc, from the ray[client] extra: refused up front by
+    # what is installed, so Ray's own error text is never parsed and Ray is never started.
+    import importlib.util
+
+    ray = pytest.importorskip("ray", reason="the ray extra is not installed")
+    from planner.parallel import start_ray
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "grpc" else real(name, *a))  # fmt: skip
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    started = []
+    monkeypatch.setattr(ray, "init", lambda **kw: started.append(kw))
+    with pytest.raises(ValueError, match=r"ray://head:10001: Ray Client needs .*ray\[client\]"):
+        start_ray("ray://head:10001", 1)
+    monkeypatch.setenv("RAY_ADDRESS", "ray://env-head:10001")
+    with pytest.raises(ValueError, match=r"ray://env-head:10001"):
+        start_ray("", 1)
+    assert started == []

@@ -34,6 +34,7 @@ from planner.agents.config import MAX_LAYER_WIDTH, MAX_LAYERS
 from planner.agents.policy import algorithm_class
 from planner.io import (
     MANIFEST_FILE,
+    UnsupportedFormatVersion,
     atomic_directory,
     dumps,
     json_number,
@@ -354,15 +355,15 @@ def _read_checked(p: Path) -> tuple[dict[str, Any], bytes]:
     if files is None:  # no manifest: a format-1 directory (refused by name), or a broken one
         try:
             read_document(meta_path, AGENT_FORMAT, AGENT_FORMAT_VERSION)
-        except ValueError as exc:
-            if "format version 1 " in str(exc):
+        except UnsupportedFormatVersion as exc:
+            if exc.found == 1:
                 raise ValueError(f"{meta_path}: {_LEGACY}") from None
             raise
         raise ValueError(f"{str(p)!r}: {MANIFEST_FILE} is missing (an agent artifact has one)")
     try:
         meta = parse_document(files[META_FILE], meta_path, AGENT_FORMAT, AGENT_FORMAT_VERSION)
-    except ValueError as exc:
-        if "format version 1 " in str(exc):
+    except UnsupportedFormatVersion as exc:
+        if exc.found == 1:
             raise ValueError(f"{meta_path}: {_LEGACY}") from None
         raise
     with reading_artifact(meta_path):

@@ -19,6 +19,7 @@ from planner.io.atomic import (
 )
 from planner.io.checked import (
     MANIFEST_FILE,
+    UnsupportedFormatVersion,
     json_number,
     json_numbers,
     listed_path,
@@ -36,6 +37,7 @@ from planner.io.jsonable import dumps, jsonable, write_json
 __all__ = [
     "MANIFEST_FILE",
     "OUTPUT_MARKER",
+    "UnsupportedFormatVersion",
     "atomic_directory",
     "atomic_path",
     "atomic_write_bytes",

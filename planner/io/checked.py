@@ -72,6 +72,16 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return out
 
 
+class UnsupportedFormatVersion(ValueError):
+    """An artifact of a known format but of a version this code does not read; ``found`` is
+    the version the file names (so a caller can tell an old layout from a broken file by type,
+    not by the message)."""
+
+    def __init__(self, message: str, found: object) -> None:
+        super().__init__(message)
+        self.found = found
+
+
 def parse_document(
     data: bytes, where: Path, fmt: str, version: int | Collection[int]
 ) -> dict[str, Any]:
@@ -94,9 +104,10 @@ def parse_document(
     found = meta.get("format_version")
     if isinstance(found, bool) or found not in versions:
         readable = " or ".join(str(v) for v in versions)
-        raise ValueError(
+        raise UnsupportedFormatVersion(
             f"{where}: format version {found!r} is not supported (this code reads version "
-            f"{readable})"
+            f"{readable})",
+            found,
         )
     return meta
 
