@@ -16,15 +16,18 @@ A row's answer depends on that row alone. ``plan_batch(X)[i]`` is the same bits 
 other rows, the batch size, the chunk and block sizes and the BLAS thread count, because every
 step computes each scenario's values by the same operations:
 
-- every matrix product is float64 GEMM with at least two rows and two columns. OpenBLAS's
-  float32 kernels round a column differently by where it sits in a block (the Haswell kernels'
-  tail tiles: 340 of 400 row × batch-size cases on an AMD EPYC), and a one-column or one-row
-  product takes the matrix-vector path, whose sums are ordered differently; its float64 GEMM
-  kernels accumulate every element the same way wherever it sits (measured for the Haswell,
-  Zen, Sandybridge, Nehalem, Barcelona and Atom kernels; ``tests/test_plan_rows.py`` checks the
-  Haswell and Sandybridge ones). So a one-row
-  head is padded with a zero row, a one-scenario batch is planned as two copies, and the last
-  block of a batch starts early rather than hold a single column;
+- every matrix product is float64 GEMM with at least two rows and a multiple of
+  :data:`COLUMN_GROUP` columns. OpenBLAS's float32 kernels round a column differently by where
+  it sits in a block (the Haswell kernels' tail tiles: 340 of 400 row × batch-size cases on an
+  AMD EPYC), and a one-column or one-row product takes the matrix-vector path, whose sums are
+  ordered differently. Its float64 GEMM kernels accumulate every element the same way wherever
+  it sits as long as the column count is a multiple of a small group: 2 for the Haswell, Zen,
+  Sandybridge and Nehalem kernels, 8 for the SkylakeX (AVX-512) ones, whose narrower tail tiles
+  for 1, 2 or 4 leftover columns sum in another order (measured on an Intel Xeon: up to 54,693
+  of the cases tried differed without the grouping, none with it). So a one-row head is padded
+  with a zero row and a batch with columns of ones, and blocks hold whole groups;
+  ``tests/test_plan_rows.py`` checks the Haswell and Sandybridge kernels on any x86-64 CPU and
+  the SkylakeX ones where the CPU has AVX-512;
 - the gate's logit is written out element-wise (no matrix-vector product) in the same order as
   the one-scenario path, and the head is chosen on it by :func:`planner.inference.gate.chooses_p`;
 - the rest (Yeo–Johnson inverse, clamp) is element-wise numpy, exact per element.
@@ -63,14 +66,20 @@ import numpy as np
 from planner.inference.gate import chooses_p, gate_features, logit_threshold
 from planner.inference.scaling import log1p_inverse
 
-__all__ = ["BATCH_DTYPE", "BLOCK_ROWS", "CompiledNetwork", "compile_planner"]
+__all__ = ["BATCH_DTYPE", "BLOCK_ROWS", "COLUMN_GROUP", "CompiledNetwork", "compile_planner"]
 
 BATCH_DTYPE = np.float64
 """Dtype of the batched matrix products (module notes: float64 GEMM is row-independent)."""
 
 BLOCK_ROWS = 384
 """Scenarios per block of a batch (measured fastest on the 2-core build machine, with and without
-a busy second core; docs/performance.md)."""
+a busy second core; docs/performance.md). Rounded up to a multiple of :data:`COLUMN_GROUP`."""
+
+COLUMN_GROUP = 16
+"""Every matrix product of a batch has a multiple of this many columns (module notes): a batch is
+padded to it with columns of ones. 8 was enough with OpenBLAS's SkylakeX kernels and 2 with its
+Haswell, Sandybridge and Nehalem ones (every shipped planner's matrices, 1 to 400 columns, block
+starts shifted 0 to 16); 16 leaves a margin for kernels not measured."""
 
 
 def _fold_scaler(
@@ -90,13 +99,9 @@ def _augmented(W: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(M, dtype=np.float64)
 
 
-def _blocks(n: int, block: int) -> Iterator[tuple[int, int]]:
-    """(start, end) of the blocks of ``n`` >= 2 columns, each of ``block`` columns but the last,
-    which starts early rather than hold one column (its first columns are then computed twice,
-    to the same bits)."""
-    for s in range(0, n, block):
-        e = min(n, s + block)
-        yield (e - 2 if e - s == 1 else s), e
+def _round_up(n: int, group: int) -> int:
+    """The least multiple of ``group`` that is >= max(n, 1)."""
+    return max(group, -(-n // group) * group)
 
 
 @dataclass(frozen=True, eq=False)
@@ -265,39 +270,42 @@ class CompiledNetwork:
 
     def _forward(self, XT: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """The last linear layer's outputs z (k, N) float64 (B, or B and a linear P), and a
-        hidden or residual P head's network output (N,) (else None), from XT (3, N)."""
+        hidden or residual P head's network output (N,) (else None), from XT (3, N).
+
+        The batch is padded with columns of ones to a multiple of :data:`COLUMN_GROUP` and cut
+        into blocks of whole groups, so that every product has a column count the kernels
+        treat alike (module notes); the padding's outputs are dropped."""
         n = XT.shape[1]
-        if n == 1:  # one column would take the matrix-vector path: plan two copies
-            z, zp = self._forward(np.repeat(XT, 2, axis=1))
-            return z[:, :1], None if zp is None else zp[:1]
+        cols = _round_up(n, COLUMN_GROUP)
         # Inputs near float64's range overflow here; the caller then takes the reference path.
         with _one_blas_thread(n > BLOCK_ROWS), np.errstate(over="ignore", invalid="ignore"):
-            block = max(2, min(n, BLOCK_ROWS))  # an empty batch still gets 2-column buffers
+            block = min(cols, _round_up(BLOCK_ROWS, COLUMN_GROUP))
             bufs = self._block_buffers("backbone", self.backbone.batch, block)
             width = self.backbone.batch[-1].shape[0]  # h_K's width
-            xa = np.ones((4, n))
-            xa[:3] = XT
+            xa = np.ones((4, cols))
+            xa[:3, :n] = XT
             head = self.heads.batch[0]  # (max(k, 2), width + 1)
-            z = np.empty((head.shape[0], n))
+            z = np.empty((head.shape[0], cols))
             h_all = None
             if self.p_kind in ("hidden", "residual"):
                 rows = width + (4 if self.p_kind == "residual" else 1)
-                h_all = np.empty((rows, n))
+                h_all = np.empty((rows, cols))
                 if self.p_kind == "residual":
                     h_all[width + 1 :] = xa[:3]
-            for s, e in _blocks(n, block):
+            for s in range(0, cols, block):
+                e = min(cols, s + block)
                 h = _run_columns(self.backbone.batch, xa[:, s:e], bufs)  # [h_K; 1]
                 z[:, s:e] = head @ h
                 if h_all is not None:
                     h_all[: width + 1, s:e] = h
-            zp = None if h_all is None else self._p_network(h_all, n, block)
-        return z, zp
+            zp = None if h_all is None else self._p_network(h_all, cols, block)[:n]
+        return z[:, :n], zp
 
     def _block_buffers(self, key: str, mats: tuple, block: int) -> list[tuple]:
         """:func:`_buffers` for ``mats``, kept per thread for full blocks (making them took about
         0.15 ms of a 10,000-row call); a batch shorter than a block gets its own. Reuse is safe:
         a layer writes only its output rows, never the row of ones."""
-        if block != BLOCK_ROWS:
+        if block != _round_up(BLOCK_ROWS, COLUMN_GROUP):
             return _buffers(mats, block)
         kept = self._scratch.__dict__
         bufs = kept.get(key)
@@ -322,14 +330,16 @@ class CompiledNetwork:
         return self.yj_p.inverse_transform(zp)
 
     def _p_network(self, h_all: np.ndarray, n: int, block: int) -> np.ndarray:
-        """The hidden or residual P head's network output (N,) from the stored columns
-        ([h_K; 1], or [h_K; 1; V; lo; hi] for a residual head)."""
+        """The hidden or residual P head's network output (n,) from the ``n`` stored columns
+        ([h_K; 1], or [h_K; 1; V; lo; hi] for a residual head), ``n`` and ``block`` multiples
+        of :data:`COLUMN_GROUP`."""
         assert self.p_layers is not None  # a hidden or residual head has its layers
         mats = self.p_layers.batch
         relu = (*([self.p_first] if self.p_first is not None else []), *mats[:-1])
         bufs = self._block_buffers("p", relu, block)
         out = np.empty(n)
-        for s, e in _blocks(n, block):
+        for s in range(0, n, block):
+            e = min(n, s + block)
             h = _run_columns(relu, h_all[:, s:e], bufs)
             out[s:e] = (mats[-1] @ h)[0]
         return out
