@@ -14,6 +14,7 @@ from gymnasium import spaces
 from gymnasium.core import RenderFrame
 
 from lc_env.actions import ACTION_HIGH, ACTION_LOW, action_to_sx_one, clip_action_one
+from lc_env.bounds import LANE_WIDTH, LENGTH, SPEED
 from lc_env.constants import (
     DEFAULT_LANE_WIDTH,
     SAFETY_CHECKS,
@@ -39,7 +40,6 @@ from lc_env.validation import (
     config_to_dict,
     require_choice,
     require_ordered_range,
-    require_positive,
 )
 
 if TYPE_CHECKING:  # imported when used (frames; highway traffic needs highway-env)
@@ -249,7 +249,7 @@ class LaneChangeEnv(gym.Env):
         self.render_mode = render_mode
         self.profile = profile
         self.a_lim = profile_limit(profile)
-        self.lane_width = float(require_positive("lane_width", lane_width))
+        self.lane_width = float(LANE_WIDTH.check("lane_width", lane_width))
         self.reward_config = as_config("reward_config", reward_config, RewardConfig)
         self.gap_acceptance = as_config("gap_acceptance", gap_acceptance, GapAcceptanceConfig)
         self.observation = require_choice("observation", observation, OBSERVATIONS)
@@ -331,9 +331,10 @@ class LaneChangeEnv(gym.Env):
                 f"options['scenario'] must be [speed m/s, sx_min m, sx_max m], got shape {arr.shape}"
             )
         speed, lo, hi = (float(x) for x in arr)
-        require_positive("speed", speed)
+        SPEED.check("speed", speed)
         require_ordered_range("sx_min", lo, "sx_max", hi)
-        require_positive("sx_min", lo)
+        LENGTH.check("sx_min", lo)
+        LENGTH.check("sx_max", hi)
         bounds = _SI_SPACE
         if not bounds.contains(arr.astype(np.float32)):
             raise ValueError(

@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from lc_env.bounds import LENGTH, SPEED
 from lc_env.constants import SX_BOUNDS
 from lc_env.families import Family
 from lc_env.families import family as _family
@@ -236,7 +237,7 @@ def candidate_feasibility(
     """
     fam = _family(family)
     cfg = config or GapAcceptanceConfig()
-    v = float(require_positive("speed", speed))
+    v = float(SPEED.check("speed", speed))
     sy_f = float(as_float_array("sy", sy))
     if sy_f == 0.0:
         raise ValueError("sy must be non-zero")
@@ -296,8 +297,8 @@ def clearance_along(
     TTC is ``inf`` when no overlapping pair is closing.
     """
     cfg = config or GapAcceptanceConfig()
-    v = float(require_positive("speed", speed))
-    sx_f = float(require_positive("sx", sx))
+    v = float(SPEED.check("speed", speed))
+    sx_f = float(LENGTH.check("sx", sx))
     sy_f = float(as_float_array("sy", sy))
     if len(others) == 0:
         return float("inf"), float("inf")

@@ -25,10 +25,11 @@ from typing import overload
 
 import numpy as np
 
+from lc_env.bounds import ACCEL_LIMIT, LANE_WIDTH, LENGTH, SPEED
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.families import Family
 from lc_env.trajectory import sx_for_peak_accel
-from lc_env.validation import require_ordered_range, require_positive
+from lc_env.validation import require_ordered_range
 
 __all__ = [
     "LIMIT_RTOL",
@@ -72,11 +73,11 @@ def scenario_arrays(
     Raises ``ValueError`` naming the argument for a non-finite or non-positive value, or for
     sx_min ≥ sx_max.
     """
-    v = require_positive("speed", speed)
+    v = SPEED.check("speed", speed)
     lo, hi = require_ordered_range("sx_min", sx_min, "sx_max", sx_max)
-    lo = require_positive("sx_min", lo)
-    a = require_positive("a_lim", a_lim)
-    s = require_positive("sy", sy)
+    lo, hi = LENGTH.check("sx_min", lo), LENGTH.check("sx_max", hi)
+    a = ACCEL_LIMIT.check("a_lim", a_lim)
+    s = LANE_WIDTH.check("sy", sy)
     return tuple(np.broadcast_arrays(v, lo, hi, a, s))
 
 

@@ -59,6 +59,7 @@ from typing import Any
 
 import numpy as np
 
+from lc_env.bounds import ACCEL_LIMIT, LANE_WIDTH, LENGTH, SPEED
 from lc_env.constants import DEFAULT_LANE_WIDTH, G
 from lc_env.families import CUBIC, Family
 from lc_env.families import family as _family
@@ -67,7 +68,7 @@ from lc_env.trajectory import (
     duration,
     peak_lateral_accel,
 )
-from lc_env.validation import as_float_array, require_ordered_range, require_positive
+from lc_env.validation import as_float_array, require_ordered_range
 
 __all__ = [
     "COMFORT_LABELS",
@@ -174,7 +175,7 @@ def reference_duration(
     unconstrained optimum."""
     c = _family(family).peak_accel
     return np.sqrt(
-        c * require_positive("lane_width", lane_width) / require_positive("a_lim", a_lim)
+        c * LANE_WIDTH.check("lane_width", lane_width) / ACCEL_LIMIT.check("a_lim", a_lim)
     )
 
 
@@ -268,10 +269,10 @@ def reward(
     """
     fam = _family(family)
     cfg = config or RewardConfig()
-    sx_a = require_positive("sx", sx)
-    v = require_positive("speed", speed)
-    a = require_positive("a_lim", a_lim)
-    sy = require_positive("lane_width", lane_width)
+    sx_a = LENGTH.check("sx", sx)
+    v = SPEED.check("speed", speed)
+    a = ACCEL_LIMIT.check("a_lim", a_lim)
+    sy = LANE_WIDTH.check("lane_width", lane_width)
     col = np.asarray(collision, dtype=bool)
     T = duration(sx_a, v, sy)
     peak = peak_lateral_accel(sx_a, v, sy, family=fam)
@@ -305,12 +306,12 @@ def score(
     """
     fam = _family(family)
     cfg = config or RewardConfig()
-    sx_a = require_positive("sx", sx)
-    v = require_positive("speed", speed)
+    sx_a = LENGTH.check("sx", sx)
+    v = SPEED.check("speed", speed)
     lo, hi = require_ordered_range("sx_min", sx_min, "sx_max", sx_max)
-    lo = require_positive("sx_min", lo)
-    a = require_positive("a_lim", a_lim)
-    sy = require_positive("lane_width", lane_width)
+    lo, hi = LENGTH.check("sx_min", lo), LENGTH.check("sx_max", hi)
+    a = ACCEL_LIMIT.check("a_lim", a_lim)
+    sy = LANE_WIDTH.check("lane_width", lane_width)
     col = np.asarray(collision, dtype=bool)
     shape = np.broadcast_shapes(
         sx_a.shape, v.shape, lo.shape, hi.shape, a.shape, sy.shape, col.shape

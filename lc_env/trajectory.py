@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lc_env.bounds import ACCEL_LIMIT, LANE_WIDTH, LENGTH, SPEED
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.families import FAMILIES, Family
 from lc_env.families import family as _family
@@ -82,8 +83,8 @@ def coefficients(
         γ4 = −15 S_y/S_x⁴, γ5 = 6 S_y/S_x⁵.
     """
     fam = _family(family)
-    sx_a = require_positive("sx", sx)
-    sy_a = require_positive("sy", sy)
+    sx_a = LENGTH.check("sx", sx)
+    sy_a = LANE_WIDTH.check("sy", sy)
     sx_a, sy_a = np.broadcast_arrays(sx_a, sy_a)
     zero = np.zeros_like(sx_a)
     if fam.name == "cubic":
@@ -95,8 +96,8 @@ def coefficients(
 def _unit(x: object, sx: object, sy: object) -> tuple[np.ndarray, ...]:
     """Validated arrays and the normalised position u = x / S_x clipped to [0, 1]."""
     x_a = as_float_array("x", x)
-    sx_a = require_positive("sx", sx)
-    sy_a = require_positive("sy", sy)
+    sx_a = LENGTH.check("sx", sx)
+    sy_a = LANE_WIDTH.check("sy", sy)
     u = x_a / sx_a
     inside = (u >= 0.0) & (u <= 1.0)
     return x_a, sx_a, sy_a, np.clip(u, 0.0, 1.0), inside
@@ -143,7 +144,7 @@ def lateral_accel(
     family: str | Family = "cubic",
 ) -> np.ndarray:
     """Lateral acceleration a_y(x) = v_x² d²y/dx² of eq. (7), m/s², at constant ``speed`` (m/s)."""
-    v = require_positive("speed", speed)
+    v = SPEED.check("speed", speed)
     return v**2 * lateral_curvature(x, sx, sy, family=family)
 
 
@@ -165,7 +166,7 @@ def lateral_jerk(
     _, sx_a, sy_a, u, inside = _unit(x, sx, sy)
     if fam.name == "cubic":  # the constant, in interior_jerk_magnitude's operation order
         return np.where(inside, -interior_jerk_magnitude(sx_a, speed, sy_a), 0.0)
-    v = require_positive("speed", speed)
+    v = SPEED.check("speed", speed)
     return np.where(inside, v**3 * sy_a / sx_a**3 * fam.shape(u, 3), 0.0)
 
 
@@ -177,17 +178,17 @@ def interior_jerk_magnitude(
     The magnitude of :func:`lateral_jerk` inside the manoeuvre (the module notes explain the
     end-point steps, which this does not include).
     """
-    sx_a = require_positive("sx", sx)
-    v = require_positive("speed", speed)
-    sy_a = require_positive("sy", sy)
+    sx_a = LENGTH.check("sx", sx)
+    v = SPEED.check("speed", speed)
+    sy_a = LANE_WIDTH.check("sy", sy)
     return 12.0 * sy_a * v**3 / sx_a**3
 
 
 def _scaled(c: float, k: int, sx: object, speed: object, sy: object) -> np.ndarray:
     """c S_y V^k / S_x^k, validated: every constant-speed figure of a family has this form."""
-    sx_a = require_positive("sx", sx)
-    v = require_positive("speed", speed)
-    sy_a = require_positive("sy", sy)
+    sx_a = LENGTH.check("sx", sx)
+    v = SPEED.check("speed", speed)
+    sy_a = LANE_WIDTH.check("sy", sy)
     return c * sy_a * v**k / sx_a**k
 
 
@@ -234,14 +235,10 @@ def peak_lateral_accel(
         family: ``"cubic"`` or ``"quintic"``.
     """
     fam = _family(family)
-    sx_a = require_positive("sx", sx)
-    v = require_positive("speed", speed)
-    sy_a = require_positive("sy", sy)
-    v2 = (
-        v**2
-        if speed_end is None
-        else np.maximum(v**2, require_positive("speed_end", speed_end) ** 2)
-    )
+    sx_a = LENGTH.check("sx", sx)
+    v = SPEED.check("speed", speed)
+    sy_a = LANE_WIDTH.check("sy", sy)
+    v2 = v**2 if speed_end is None else np.maximum(v**2, SPEED.check("speed_end", speed_end) ** 2)
     return fam.peak_accel * sy_a * v2 / sx_a**2
 
 
@@ -264,9 +261,9 @@ def sx_for_peak_accel(
     Any shorter lane change exceeds ``a_lim``; any longer one stays below it.
     """
     fam = _family(family)
-    v = require_positive("speed", speed)
-    a = require_positive("a_lim", a_lim)
-    sy_a = require_positive("sy", sy)
+    v = SPEED.check("speed", speed)
+    a = ACCEL_LIMIT.check("a_lim", a_lim)
+    sy_a = LANE_WIDTH.check("sy", sy)
     return v * np.sqrt(fam.peak_accel * sy_a / a)
 
 
@@ -325,9 +322,9 @@ def duration(
         Duration in seconds, of the broadcast shape of the arguments.
     """
     fam = _family(family)
-    sx_a = require_positive("sx", sx)
-    v = require_positive("speed", speed)
-    sy_a = require_positive("sy", sy)
+    sx_a = LENGTH.check("sx", sx)
+    v = SPEED.check("speed", speed)
+    sy_a = LANE_WIDTH.check("sy", sy)
     if longitudinal_speed is None:
         return np.broadcast_to(
             sx_a / v, np.broadcast_shapes(sx_a.shape, v.shape, sy_a.shape)
@@ -394,9 +391,9 @@ def sample_trajectory(
         family: ``"cubic"`` or ``"quintic"``.
     """
     fam = _family(family)
-    sx_f = float(require_positive("sx", sx))
-    v = float(require_positive("speed", speed))
-    sy_f = float(require_positive("sy", sy))
+    sx_f = float(LENGTH.check("sx", sx))
+    v = float(SPEED.check("speed", speed))
+    sy_f = float(LANE_WIDTH.check("sy", sy))
     T = sx_f / v
     if dt is not None:
         dt_f = float(require_positive("dt", dt))

@@ -27,6 +27,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from lc_env.actions import ACTION_HIGH, ACTION_LOW
+from lc_env.bounds import LANE_WIDTH
 from lc_env.constants import DEFAULT_LANE_WIDTH, SAFETY_CHECKS, SPEED_RANGE, SX_BOUNDS
 from lc_env.env import jsonable_spec
 from lc_env.families import CUBIC
@@ -42,7 +43,6 @@ from lc_env.validation import (
     as_float_array,
     require_choice,
     require_int,
-    require_positive,
 )
 
 __all__ = ["LaneChangeVectorEnv", "make_vector_env"]
@@ -132,7 +132,7 @@ class LaneChangeVectorEnv(gym.vector.VectorEnv):
         self.render_mode = None
         self.profile = profile
         self.a_lim = profile_limit(profile)
-        self.lane_width = float(require_positive("lane_width", lane_width))
+        self.lane_width = float(LANE_WIDTH.check("lane_width", lane_width))
         self.reward_config = as_config("reward_config", reward_config, RewardConfig)
         self.gap_acceptance = as_config("gap_acceptance", gap_acceptance, GapAcceptanceConfig)
         self.observation = require_choice("observation", observation, OBSERVATIONS)

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from lc_env.actions import sx_to_action
+from lc_env.bounds import LANE_WIDTH
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.extras import requires
 from lc_env.validation import require_int, require_positive
@@ -79,7 +80,7 @@ def closed_loop_episode(
     from planner.evaluation.policies import choose_in_scenario, make_policy
 
     seed = require_int("seed", seed, minimum=0)
-    require_positive("lane_width", lane_width)
+    LANE_WIDTH.check("lane_width", lane_width)
     chosen = make_policy(policy, lane_width, argument="--policy")
     kw: dict[str, Any] = {}
     if highway_config is not None:

@@ -267,7 +267,7 @@ def test_physics_head_recovers_a_known_limit_from_noiseless_records(exponent):
     law, fit = fit_speed_law(rec.X, rec.y, degree=1)
     speeds = np.array([85.0, 100.0, 115.0]) / 3.6
     np.testing.assert_allclose(law.accel_limit(speeds), rule.limit(speeds), rtol=1e-6)
-    with pytest.raises(ValueError, match="speed must be > 0, got -5.0"):
+    with pytest.raises(ValueError, match=r"speed must be in \[1, 100\] m/s, got -5.0"):
         law.sx([-5.0])
     assert fit.rmse < 1e-6 and fit.upper > 0  # records on S_x,max were part of the fit
 
@@ -286,7 +286,11 @@ def test_physics_fit_is_censoring_aware():
 @pytest.mark.parametrize(
     "X, y, needle",
     [
-        ([[25.0, 20.0, 90.0], [-1.0, 20.0, 90.0]], [50.0, 50.0], r"speed must be > 0, got -1.0"),
+        (
+            [[25.0, 20.0, 90.0], [-1.0, 20.0, 90.0]],
+            [50.0, 50.0],
+            r"speed must be in \[1, 100\] m/s, got -1.0",
+        ),
         ([[25.0, 90.0, 20.0], [25.0, 20.0, 90.0]], [50.0, 50.0], "sx_min must be < sx_max"),
         ([[25.0, 20.0, 90.0], [25.0, 20.0, 90.0]], [50.0, 0.0], "y must be > 0, got 0.0 at row 1"),
         ([[25.0, 20.0, 90.0]], [50.0, 60.0], r"need X \(N, 3\) and y \(N,\)"),

@@ -232,3 +232,10 @@ def test_a_vehicle_listed_twice_in_tracks_meta_is_refused(tmp_path):
     rewrite(meta, duplicate)
     with pytest.raises(RecordsError, match="appears more than once in tracksMeta"):
         read_highd(tracks)
+
+
+def test_one_recording_named_twice_is_refused(tmp_path):
+    tracks = write_highd_recording(tmp_path, mirrored_pair())
+    for paths in ([tracks, tracks], [tmp_path, tracks]):  # the directory holds the recording
+        with pytest.raises(ValueError, match="paths names .*twice"):
+            read_highd(paths)

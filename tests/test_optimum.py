@@ -90,8 +90,10 @@ def test_within_limit_tolerance():
 
 
 def test_exhaustive_search_refuses_huge_candidate_sets_naming_the_arguments():
-    with pytest.raises(ValueError, match=r"sx_min=10.0, sx_max=1000000000.0.*resolution=0.1"):
-        oracle.exhaustive_search(20, 10, 1e9, 1)
+    with pytest.raises(ValueError, match=r"sx_min=10.0, sx_max=10000.0.*resolution=1e-05"):
+        oracle.exhaustive_search(20, 10, 1e4, 1, resolution=1e-5)
+    with pytest.raises(ValueError, match=r"sx_max must be in \[1, 10000\] m, got 1000000000.0"):
+        oracle.exhaustive_search(20, 10, 1e9, 1)  # beyond lc_env.bounds.LENGTH
     with pytest.raises(ValueError, match="MAX_CANDIDATES"):
         oracle.exhaustive_search([20, 20], [10, 10], [50, 250], 1, resolution=1e-6)
 
@@ -106,13 +108,14 @@ def test_exhaustive_search_in_candidate_blocks_gives_identical_results(monkeypat
 
 
 def test_exhaustive_search_bounds_memory_on_a_long_range():
-    # 10^7 candidates in one scenario: one row of them would take ~390 MB of temporaries
+    # 10^7 candidates in one scenario (the longest range LENGTH allows, at 1 mm): one row of them
+    # would take ~390 MB of temporaries
     # (numpy reports its buffers to tracemalloc); block by block it stays near 100 MB.
     tracemalloc.start()
     try:
-        sx, ok = oracle.exhaustive_search(20.0, 10.0, 1e6, 1.0, resolution=0.1)
+        sx, ok = oracle.exhaustive_search(20.0, 10.0, 1e4, 1.0, resolution=1e-3)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
     assert peak < 160 * 2**20
-    assert bool(ok) and 0 <= float(sx) - float(optimum.optimal_sx(20.0, 10.0, 1e6, 1.0)) <= 0.1
+    assert bool(ok) and 0 <= float(sx) - float(optimum.optimal_sx(20.0, 10.0, 1e4, 1.0)) <= 1e-3

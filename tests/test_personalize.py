@@ -161,10 +161,10 @@ def test_cli_skip_invalid_reports_rejections(driver_csv, tmp_path, capsys):
     report = json.loads((out / "report.json").read_text())
     assert report["records"]["rejected"] == 1 and report["p_head"]["p_hidden"] == 16
     assert any(
-        "row 302, column speed_mps: speed must be > 0" in s
+        "row 302, column speed_mps: speed must be in [1, 100] m/s" in s
         for s in report["records"]["rejected_lines"]
     )
-    assert "speed <= 0" in (out / "report.md").read_text()
+    assert "speed out of range" in (out / "report.md").read_text()
     assert load(out).plan(25.0, 20.0, 200.0) >= 20.0
 
 

@@ -2,6 +2,8 @@
 
 That a row's plan does not depend on the rest of its batch is checked in tests/test_plan_rows.py."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -176,17 +178,31 @@ def test_every_gate_and_head_kind_matches_the_reference(kind):
     assert np.abs(np.array([p.plan(*r) for r in rows]) - ref.sx[::200]).max() <= TOL_M
 
 
-def test_empty_batches_and_inputs_beyond_float32():
+def test_empty_batches_and_inputs_at_the_bounds_plan_finitely_and_beyond_them_are_refused():
+    from lc_env.bounds import LENGTH, SPEED
+
+    lo_v, hi_v, lo_x, hi_x = SPEED.minimum, SPEED.maximum, LENGTH.minimum, LENGTH.maximum
     for name in ("planner-pcomf", "planner-pcomf-plus", "benchmark-1"):
         p = planner.load_pretrained(name)
         assert p.plan_batch(np.zeros((0, 3))).shape == (0,)
         assert p.plan_details(np.zeros((0, 3))).sx.shape == (0,)
         assert p.predict(np.zeros((0, 3), np.float32))[0].shape == (0, 1)
-        # Far beyond the design range (1e39 overflowed float32 products); the clamp holds.
-        X = np.array([[30.0, 10.0, 1e39], [30.0, 10.0, 200.0], [30.0, 10.0, 1e300]])
-        sx = p.plan_batch(X)
+        # The corners of the accepted range, far beyond the design range: the clamp holds
+        # and nothing overflows (a RuntimeWarning fails here: pyproject's filterwarnings).
+        X = np.array([[v, lo, hi] for v in (lo_v, hi_v) for lo, hi in
+                      ((lo_x, hi_x), (lo_x, lo_x + 1e-9), (hi_x - 1, hi_x))])  # fmt: skip
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            sx = p.plan_batch(X)
+            single = [p.plan(*row) for row in X]  # its own float64 path: round-off apart
+        np.testing.assert_allclose(single, sx, rtol=1e-12)
         assert np.isfinite(sx).all() and (sx >= X[:, 1]).all() and (sx <= X[:, 2]).all()
-        assert np.isfinite(p.plan(1e-300, 1e-300, 1e100))
+        for bad, field in (([hi_v * (1 + 1e-15), 10, 200], "speed"),
+                           ([30, 10, 1e39], "sx_max"), ([30, 1e-300, 200], "sx_min")):  # fmt: skip
+            with pytest.raises(ValueError, match=rf"{field} must be in \["):
+                p.plan_batch(np.array([bad]))
+            with pytest.raises(ValueError, match=rf"{field} must be in \["):
+                p.plan(*bad)
 
 
 def test_the_blas_limit_is_shared_by_concurrent_callers_and_restored():

@@ -1,7 +1,8 @@
 """A row's plan depends on that row alone: ``plan_batch(X)[i]`` is the same bits whatever the other
 rows, the batch size, the row's place, the block and chunk sizes and the BLAS thread count
 (planner.inference.compiled, module notes), for every shipped planner and every head and gate
-kind, and under OpenBLAS's Haswell (AVX2 + FMA) and Sandybridge (AVX) kernels."""
+kind, and under OpenBLAS's Haswell (AVX2 + FMA), Sandybridge (AVX) and Nehalem (SSE) kernels, and
+its SkylakeX (AVX-512) ones on a CPU that has them."""
 
 from __future__ import annotations
 
@@ -55,8 +56,9 @@ def _rows(seed: int, n: int) -> np.ndarray:
     lo = rng.uniform(5.0, 250.0, n)
     hi = lo + rng.uniform(1e-3, 250.0, n)
     wild = rng.random(n) < 0.1
-    v[wild] *= rng.uniform(1e-3, 1e3, wild.sum())
-    hi[wild] *= rng.uniform(1.0, 1e3, wild.sum())
+    # Far outside, within the planners' bounds (lc_env.bounds): V_s 1–100 m/s, S_x up to 10 km.
+    v[wild] = np.exp(rng.uniform(0.0, np.log(100.0), wild.sum()))
+    hi[wild] = np.minimum(hi[wild] * np.exp(rng.uniform(0.0, np.log(1e3), wild.sum())), 1e4)
     return np.column_stack([v, lo, hi])
 
 
@@ -146,12 +148,18 @@ print(json.dumps({"kernel": kernel, "bad": bad}))
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "coretype, needs", [("Haswell", {"avx2", "fma"}), ("Sandybridge", {"avx"})]
+    "coretype, needs",
+    [
+        ("Haswell", {"avx2", "fma"}),
+        ("Sandybridge", {"avx"}),
+        ("Nehalem", {"sse4_2"}),
+        ("SkylakeX", {"avx512f", "avx512dq", "avx512bw", "avx512vl", "avx512cd"}),
+    ],
 )
 def test_rows_are_independent_under_openblas_kernels(coretype, needs):
     """OpenBLAS picks its kernels by CPU; OPENBLAS_CORETYPE makes any x86-64 host with the
-    instructions run a given family's (Haswell's float32 kernels are the ones that made rows
-    depend on their place)."""
+    instructions run a given family's (Haswell's float32 kernels made rows depend on their
+    place; SkylakeX's float64 ones do for column counts that are not a multiple of 8)."""
     missing = needs - _cpu_flags()
     if missing:
         pytest.skip(f"this CPU lacks {sorted(missing)} for OpenBLAS's {coretype} kernels")

@@ -55,11 +55,13 @@ def test_gated_details_are_consistent(tiny_gated, splits):
         ([np.nan, 10.0, 50.0], "speed must be finite"),
         ([10.0, np.inf, 50.0], "sx_min must be finite"),
         ([10.0, 10.0, -np.inf], "sx_max must be finite"),
-        ([0.0, 10.0, 50.0], "speed must be > 0"),
-        ([-5.0, 10.0, 50.0], "speed must be > 0"),
+        ([0.0, 10.0, 50.0], r"speed must be in \[1, 100\] m/s, got 0.0"),
+        ([-5.0, 10.0, 50.0], r"speed must be in \[1, 100\] m/s, got -5.0"),
         ([10.0, 60.0, 50.0], "sx_min must be < sx_max"),
         ([10.0, 50.0, 50.0], "sx_min must be < sx_max"),
-        ([10.0, 0.0, 50.0], "sx_min must be > 0"),
+        ([10.0, 0.0, 50.0], r"sx_min must be in \[1, 10000\] m, got 0.0"),
+        ([1e3, 10.0, 50.0], r"speed must be in \[1, 100\] m/s, got 1000.0"),
+        ([10.0, 10.0, 1e5], r"sx_max must be in \[1, 10000\] m, got 100000.0"),
     ],
 )
 def test_bad_input_is_refused(row, needle, tiny_gated):

@@ -69,11 +69,11 @@ def test_strict_mode_lists_every_problem_one_line_each(tmp_path):
     got = {(p.where, p.column, p.kind) for p in probs}
     expected = {
         ("row 3", "speed_kmh", "non-numeric"),
-        ("row 4", "speed_kmh", "speed <= 0"),
+        ("row 4", "speed_kmh", "speed out of range"),
         ("row 5", "sx_min", "sx_min >= sx_max"),
         ("row 6", "sx", "sx outside range"),
         ("row 7", "sx_max", "non-finite"),
-        ("row 8", "speed_kmh", "speed <= 0"),
+        ("row 8", "speed_kmh", "speed out of range"),
         ("row 8", "sx_max", "missing value"),
         ("row 9", None, "field count"),
         ("row 9", "sx_max", "missing value"),
@@ -177,3 +177,69 @@ def test_record_set_checks_shapes():
         RecordSet(
             np.zeros((2, 3)), np.zeros(3), np.zeros(2), np.zeros(2), ("", ""), ("", ""), ("", "")
         )
+
+
+# -- a file named twice, blank rows ---------------------------------------------------------
+
+ONE_ROW = GOOD + "90,40,200,120.5,anna,2024-05-01T08:00:00\n"
+
+
+def test_a_file_named_twice_is_refused_however_spelt(tmp_path, monkeypatch):
+    path = write(tmp_path, ONE_ROW)
+    (tmp_path / "link.csv").symlink_to(path)
+    monkeypatch.chdir(tmp_path)
+    for paths, needle in (
+        ([path, path], f"paths names '{path}' twice"),
+        (["records.csv", "./records.csv"], "'records.csv' and './records.csv'"),
+        (["link.csv", str(path)], f"'link.csv' and '{path}'"),
+    ):
+        with pytest.raises(ValueError, match=needle):
+            read_records(paths)
+
+
+def test_the_cli_refuses_a_file_named_twice_before_writing(tmp_path, capsys):
+    from planner.cli import main
+
+    path = write(tmp_path, ONE_ROW)
+    out = tmp_path / "out"
+    assert main(["personalize", "--data", str(path), str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--data names" in err[0] and "twice" in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["records.csv"]
+
+
+def test_a_blank_row_is_reported_like_any_bad_row(tmp_path):
+    text = GOOD + "90,40,200,120,anna,\n,,,,,\n\n108,10,250,150,anna,\n"
+    path = write(tmp_path, text)
+    with pytest.raises(RecordsError) as err:
+        read_records(path)
+    assert [(p.where, p.kind) for p in err.value.problems] == [
+        ("row 3", "blank row"),
+        ("row 4", "blank row"),
+    ]
+    assert f"{path}: row 3: blank row (no values)" in str(err.value).splitlines()
+    rec = read_records(path, skip_invalid=True)
+    s = rec.summary()
+    assert len(rec) == 2 and s["read"] == 4 and s["rejected"] == 2
+    assert s["rejection_reasons"] == {"blank row": 2}
+
+
+def test_blank_lines_at_the_end_of_a_file_are_not_rows(tmp_path):
+    rec = read_records(write(tmp_path, ONE_ROW + "\n,,,,,\n\n"))
+    assert len(rec) == 1 and rec.summary()["read"] == 1 and rec.summary()["rejected"] == 0
+
+
+def test_record_values_outside_the_bounds_are_refused(tmp_path):
+    path = write(tmp_path, "speed_mps,sx_min,sx_max,sx,lane_width\n500,40,200,120,3.7\n"
+                 "20,40,20000,120,3.7\n20,40,200,120,50\n")  # fmt: skip
+    with pytest.raises(RecordsError) as err:
+        read_records(path)
+    assert [(p.where, p.column, p.kind) for p in err.value.problems] == [
+        ("row 2", "speed_mps", "speed out of range"),
+        ("row 3", "sx_max", "sx_max out of range"),
+        ("row 4", "lane_width", "lane_width out of range"),
+    ]
+    assert (
+        f"{path}: row 2, column speed_mps: speed must be in [1, 100] m/s, got '500'"
+        in str(err.value).splitlines()
+    )

@@ -53,5 +53,7 @@ def test_seeded_and_refusals():
         sample_synthetic_batch(5, speed_range_kmh=(120, 20))
     with pytest.raises(ValueError, match="lane_width"):
         sample_synthetic_batch(5, lane_width=-1)
-    with pytest.raises(ValueError, match="0.30 g"):
+    with pytest.raises(ValueError, match="0.30 g"):  # sqrt(6 · 10 · 97² / 2.943) m > 250 m
+        sample_synthetic_batch(5, lane_width=10.0, speed_range_kmh=(340, 360))
+    with pytest.raises(ValueError, match=r"lane_width must be in \[1, 10\] m, got 10000.0"):
         sample_synthetic_batch(5, lane_width=1e4)

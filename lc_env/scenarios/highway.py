@@ -48,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from lc_env.bounds import LANE_WIDTH
 from lc_env.constants import SPEED_RANGE_KMH, kmh_to_mps
 from lc_env.extras import requires
 from lc_env.families import CUBIC, Family
@@ -431,7 +432,7 @@ class HighwayScenarioSampler:
         config: HighwayConfig | None = None,
         gap_acceptance: GapAcceptanceConfig | None = None,
     ) -> None:
-        self.lane_width = float(require_positive("lane_width", lane_width))
+        self.lane_width = float(LANE_WIDTH.check("lane_width", lane_width))
         self.config = config or HighwayConfig()
         self.gap_acceptance = gap_acceptance or GapAcceptanceConfig()
         self.network = _ParallelLanes(self.config.lanes_count, self.lane_width, self.ROAD_LENGTH)

@@ -21,6 +21,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from lc_env.bounds import LANE_WIDTH
 from lc_env.constants import (
     DEFAULT_LANE_WIDTH,
     MPS_PER_KMH,
@@ -30,7 +31,7 @@ from lc_env.constants import (
 )
 from lc_env.profiles import PROFILE_LIMITS
 from lc_env.scenarios.base import Scenario
-from lc_env.validation import as_float_array, require_int, require_positive
+from lc_env.validation import as_float_array, require_int
 
 __all__ = [
     "SPEED_RANGE_KMH",
@@ -57,7 +58,7 @@ def sample_synthetic(rng: np.random.Generator, lane_width: float = DEFAULT_LANE_
         rng: the random generator (the environment passes its ``np_random``).
         lane_width: S_y, m (> 0), used by the "0.30 g reachable" acceptance test.
     """
-    sy = float(require_positive("lane_width", lane_width))
+    sy = float(LANE_WIDTH.check("lane_width", lane_width))
     lo_v, hi_v = SPEED_RANGE
     lo_s, hi_s = SX_BOUNDS
     k = shortest_sx_per_speed(sy)
@@ -93,7 +94,7 @@ def sample_synthetic_batch(
         speed_range_kmh: (low, high) band of V_s, km/h, 0 < low <= high.
     """
     n = require_int("n", n, minimum=1)
-    sy = float(require_positive("lane_width", lane_width))
+    sy = float(LANE_WIDTH.check("lane_width", lane_width))
     band = as_float_array("speed_range_kmh", speed_range_kmh)
     if band.shape != (2,) or not 0 < band[0] <= band[1]:
         raise ValueError(

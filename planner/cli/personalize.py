@@ -17,6 +17,7 @@ from planner.personalization.options import (
     P_HEADS,
     PersonalizeConfig,
     ReadOptions,
+    refuse_repeated_data,
 )
 from planner.training.config import TrainConfig
 
@@ -46,7 +47,8 @@ class Args:
     runs.
 
     Attributes:
-        data: CSV file(s) or highD recording(s) (``NN_tracks.csv``, a prefix or a directory).
+        data: CSV file(s) or highD recording(s) (``NN_tracks.csv``, a prefix or a directory),
+            each once (one file given twice, however spelt, is refused).
         out: output directory (replaced atomically).
         base: shipped planner name or planner directory to personalize.
         data_format: ``"csv"`` or ``"highd"`` (the ``--format`` flag).
@@ -166,6 +168,9 @@ class Args:
             require_choice("--class-weight", self.class_weight, CLASS_WEIGHTS)
         self.personalize_config()  # validates --p-head ... --baseline-rows
         self.reading()  # validates --format, --vehicle-class and --out-of-range together
+        # A file given twice (however spelt) is refused, not read once: most likely a typo for
+        # another file. Checked here, before --out is claimed or any file read.
+        refuse_repeated_data("--data", self.data, self.data_format)
 
     def personalize_config(self) -> PersonalizeConfig:
         """What personalization does besides training and the gate."""

@@ -31,11 +31,12 @@ from typing import Any
 import numpy as np
 
 from lc_env.actions import sx_from_predict
+from lc_env.bounds import LANE_WIDTH
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.profiles import profile_limit
 from lc_env.scenarios.synthetic import synthetic_scenarios_for_seeds
 from lc_env.scoring import score
-from lc_env.validation import require_int, require_positive
+from lc_env.validation import require_int
 
 __all__ = ["YARDSTICK_SEED", "YARDSTICK_SIZE", "yardstick_scenarios", "yardstick_metrics"]
 
@@ -60,7 +61,7 @@ def yardstick_scenarios(
     """
     n = require_int("n", n, minimum=1)
     seed = require_int("seed", seed, minimum=0)
-    require_positive("lane_width", lane_width)
+    LANE_WIDTH.check("lane_width", lane_width)
     return synthetic_scenarios_for_seeds(range(seed, seed + n), lane_width)
 
 

@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from lc_env.validation import as_float_array, require_positive
+from lc_env.bounds import LANE_WIDTH, SPEED
+from lc_env.validation import as_float_array
 from planner.io.checked import json_number, json_numbers
 
 __all__ = ["P_HEAD_KINDS", "NETWORK_HEADS", "SpeedLaw"]
@@ -74,18 +75,18 @@ class SpeedLaw:
 
     def theta(self, speed: Any) -> np.ndarray:
         """θ at ``speed`` (m/s, array): ln(S_x / V_s), i.e. the log of the lane-change time in s."""
-        ell = (np.log(require_positive("speed", speed)) - self.center_) / self.scale_
+        ell = (np.log(SPEED.check("speed", speed)) - self.center_) / self.scale_
         return np.polynomial.polynomial.polyval(ell, self.coef_)
 
     def sx(self, speed: Any) -> np.ndarray:
         """The law's S_x (m) at ``speed`` (m/s), before any clamping."""
-        speed = require_positive("speed", speed)
+        speed = SPEED.check("speed", speed)
         return speed * np.exp(self.theta(speed))
 
     def accel_limit(self, speed: Any, sy: float = 3.5) -> np.ndarray:
         """The effective peak lateral-acceleration limit (m/s²) the law implies at ``speed``
         (m/s) for lateral displacement ``sy`` (m): a = 6 S_y V_s² / S_x² = 6 S_y e^(−2θ)."""
-        require_positive("sy", sy)
+        LANE_WIDTH.check("sy", sy)
         return 6.0 * float(sy) * np.exp(-2.0 * self.theta(speed))
 
     def to_dict(self) -> dict[str, Any]:

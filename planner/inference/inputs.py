@@ -7,26 +7,52 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
-from lc_env.validation import as_float_array, require_ordered_range, require_positive
+from lc_env.bounds import LENGTH, SPEED
+from lc_env.validation import as_float_array, require_ordered_range
 
 __all__ = ["validate_inputs", "validated_columns"]
+
+
+def _as_real_array(X: Any) -> np.ndarray:
+    """X as float64, from real floating or integer data only: booleans, dates, durations,
+    strings, objects and masked arrays (whose hidden values would be planned) are refused by
+    their dtype, before any conversion parses or guesses."""
+    if isinstance(X, np.ma.MaskedArray):
+        if np.ma.is_masked(X):
+            raise ValueError(
+                "X must not have masked entries (their hidden values would be planned); fill "
+                "or drop them first (X.filled(...), or the rows of ~X.mask.any(axis=1))"
+            )
+        X = X.data
+    if isinstance(X, np.ndarray):
+        dtype = X.dtype
+    else:
+        try:  # a list or a scalar: numpy's own reading of it, without converting yet
+            dtype = np.asarray(X).dtype
+        except (TypeError, ValueError, OverflowError):
+            raise ValueError(f"X must be numeric [speed, sx_min, sx_max], got {X!r}") from None
+    if dtype.kind not in "fiu":
+        raise ValueError(
+            f"X must hold real numbers (a float or integer dtype), got dtype {dtype} ({dtype.kind!r})"
+        )
+    try:
+        return np.asarray(X, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"X must be numeric [speed, sx_min, sx_max], got {X!r}") from None
 
 
 def validate_inputs(X: Any) -> np.ndarray:
     """X as float64 (N, 3) [speed m/s, sx_min m, sx_max m]; a (3,) row becomes (1, 3).
 
-    Raises ``ValueError`` naming the field for NaN/inf, speed ≤ 0, sx_min ≤ 0 or
-    sx_min ≥ sx_max.
+    Raises ``ValueError`` naming the field for a dtype that is not real numbers, NaN/inf, a
+    value outside its bound (:mod:`lc_env.bounds`: speed in [1, 100] m/s, sx_min and sx_max in
+    [1, 10,000] m) or sx_min ≥ sx_max.
     """
-    try:
-        arr = np.asarray(X, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"X must be numeric [speed, sx_min, sx_max], got {X!r}") from None
+    arr = _as_real_array(X)
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != 3:
@@ -37,15 +63,16 @@ def validate_inputs(X: Any) -> np.ndarray:
     # below only run to word the error.
     if (
         np.isfinite(arr).all()
-        and (arr[:, 0] > 0).all()
-        and (arr[:, 1] > 0).all()
+        and ((arr[:, 0] >= SPEED.minimum) & (arr[:, 0] <= SPEED.maximum)).all()
+        and ((arr[:, 1:] >= LENGTH.minimum) & (arr[:, 1:] <= LENGTH.maximum)).all()
         and (arr[:, 1] < arr[:, 2]).all()
     ):
         return arr
     for j, name in enumerate(("speed", "sx_min", "sx_max")):
         as_float_array(name, arr[:, j])
-    require_positive("speed", arr[:, 0])
-    require_positive("sx_min", arr[:, 1])
+    SPEED.check("speed", arr[:, 0])
+    LENGTH.check("sx_min", arr[:, 1])
+    LENGTH.check("sx_max", arr[:, 2])
     require_ordered_range("sx_min", arr[:, 1], "sx_max", arr[:, 2])
     return arr
 
@@ -57,10 +84,16 @@ def validated_columns(X: Any) -> np.ndarray:
     The common, valid case is checked on the rows in a few passes (min and max of each row: a
     NaN or ±inf fails them); anything else goes to :func:`validate_inputs`, which words the
     error (or accepts)."""
-    arr = X if isinstance(X, np.ndarray) and X.dtype.kind == "f" else None
+    arr = X if type(X) is np.ndarray and X.dtype.kind == "f" else None  # not a masked array
     if arr is not None and arr.ndim == 2 and arr.shape[1] == 3 and arr.shape[0] > 0:
         XT = np.ascontiguousarray(arr.T, dtype=np.float64)
-        low = XT.min(axis=1)
-        if low[0] > 0.0 and low[1] > 0.0 and XT.max() < math.inf and (XT[1] < XT[2]).all():
+        low, high = XT.min(axis=1), XT.max(axis=1)  # a NaN makes both NaN, failing the test
+        if (
+            SPEED.minimum <= low[0]
+            and high[0] <= SPEED.maximum
+            and LENGTH.minimum <= low[1]
+            and high[2] <= LENGTH.maximum
+            and (XT[1] < XT[2]).all()
+        ):
             return XT
     return np.ascontiguousarray(validate_inputs(X).T)

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from lc_env.actions import sx_to_action
+from lc_env.bounds import LENGTH, SPEED
 from lc_env.observation import observation_to_si
 from lc_env.validation import (
     as_float_array,
@@ -46,6 +47,13 @@ from planner.inference.scaling import RobustScaler, YeoJohnson
 from planner.io import json_number, reading_artifact
 
 __all__ = ["GatedPlanner", "SingleHeadPlanner", "PlanDetails", "validate_inputs", "load_planner"]
+
+
+_BOUNDS = {"speed": SPEED, "sx_min": LENGTH, "sx_max": LENGTH}
+"""The bound of each argument of ``plan`` (:mod:`lc_env.bounds`)."""
+
+_REAL_SCALARS = frozenset({float, int, np.float64, np.float32, np.float16, np.int64, np.int32})
+"""The scalar types ``plan``'s fast path takes as they are (anything else is checked by name)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,15 +231,16 @@ class _PlannerBase:
         """S_x (m) for one scenario: speed m/s, feasible range [sx_min, sx_max] m."""
         try:
             v, lo, hi = float(speed), float(sx_min), float(sx_max)
-        except (TypeError, ValueError):
-            v = lo = hi = math.nan  # not a number: the checks below word the error
+        except (TypeError, ValueError, OverflowError):
+            v = lo = hi = math.nan  # not a number (or an int beyond float): words the error below
         # Scalar fast path for the common, valid case; anything else goes through the named checks.
         if (
             np.ndim(speed) == 0
             and np.ndim(sx_min) == 0
             and np.ndim(sx_max) == 0
-            and 0.0 < v < math.inf
-            and 0.0 < lo < hi < math.inf
+            and SPEED.contains(v)
+            and LENGTH.minimum <= lo < hi <= LENGTH.maximum
+            and all(type(x) in _REAL_SCALARS for x in (speed, sx_min, sx_max))
         ):
             try:
                 sx = self._net.plan_one(v, lo, hi)
@@ -247,7 +256,14 @@ class _PlannerBase:
                     f"{name} must be a single number, got shape {np.shape(value)}; "
                     "use plan_batch for many scenarios"
                 )
-            row.append(float(as_float_array(name, value)))
+            if isinstance(value, int) and not isinstance(value, bool):  # exact, maybe beyond float
+                if not _BOUNDS[name].minimum <= value <= _BOUNDS[name].maximum:
+                    digits = str(value)
+                    shown = digits if len(digits) <= 20 else f"an integer of {len(digits)} digits"
+                    raise ValueError(f"{name} must be in {_BOUNDS[name].text()}, got {shown}")
+            elif isinstance(value, bool | np.bool_) or np.asarray(value).dtype.kind not in "fiu":
+                raise ValueError(f"{name} must be a real number, got {value!r}")
+            row.append(float(value))
         return float(self.plan_batch(np.array([row], dtype=np.float64))[0])
 
     def head_used(self, X: Any) -> np.ndarray:

@@ -84,6 +84,7 @@ from planner.personalization.recordings import (
     RecordSet,
     parse_time_window,
     read_csv_table,
+    refuse_repeated_files,
 )
 
 __all__ = [
@@ -506,7 +507,7 @@ def read_highd(
 
     Args:
         paths: ``NN_tracks.csv`` files, prefixes (``data/01``) or directories (see
-            :func:`recording_files`).
+            :func:`recording_files`); naming one recording twice is refused.
         vehicle_ids: keep these vehicles (highD ``id``, the "driver"; applied to every recording
             given, since ids are per recording); None keeps all.
         classes: keep these ``class`` values of tracksMeta (e.g. ``{"Car"}``); None keeps all.
@@ -528,6 +529,8 @@ def read_highd(
     triples = [t for p in paths for t in recording_files(p)]
     if not triples:
         raise ValueError("paths: give at least one highD recording")
+    # One recording named twice (a directory and a file in it, say) is refused, as a CSV is.
+    refuse_repeated_files("paths", [t[0] for t in triples])
     sel = _selection(vehicle_ids, classes, time_window)
     problems: list[Problem] = []
     read = [_read_recording(t, sel, skip_invalid, cfg, problems) for t in triples]

@@ -16,6 +16,7 @@ from typing import Protocol
 
 import numpy as np
 
+from lc_env.bounds import SPEED
 from lc_env.gap_acceptance import (
     FeasibleRange,
     GapAcceptanceConfig,
@@ -225,6 +226,8 @@ def _checked_measures(
         )
     if speed <= 0:
         return f"not moving forward (speed {speed:.3f} m/s)", "not moving forward"
+    if not SPEED.contains(speed):
+        return f"speed {speed:.3f} m/s is outside {SPEED.text()}", "speed out of range"
     lo_b, hi_b = cfg.gap.sx_bounds
     if not lo_b <= sx <= hi_b:
         return (

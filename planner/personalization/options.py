@@ -10,14 +10,14 @@ import math
 import os
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.validation import as_config, require_choice, require_int
-from planner.personalization.highd import ExtractionConfig, read_highd
-from planner.personalization.recordings import RecordSet, read_records
+from planner.personalization.highd import ExtractionConfig, read_highd, recording_files
+from planner.personalization.recordings import RecordSet, read_records, refuse_repeated_files
 from planner.training.config import MAX_LAYER_WIDTH, MAX_PHYSICS_DEGREE, TrainConfig
 from planner.training.limits import MIN_GATE_RECORDS, MIN_TRAIN_RECORDS
 
@@ -25,6 +25,7 @@ __all__ = [
     "PersonalizeConfig",
     "ReadOptions",
     "read_driver_records",
+    "refuse_repeated_data",
     "min_records",
     "baseline_row_count",
     "split_sizes",
@@ -197,27 +198,52 @@ class ReadOptions:
         }
 
 
-def read_driver_records(
-    data: str | os.PathLike[str] | Iterable[str | os.PathLike[str]] | RecordSet,
-    reading: ReadOptions | None = None,
-) -> RecordSet:
+Data: TypeAlias = str | os.PathLike[str] | Iterable[str | os.PathLike[str]] | RecordSet
+"""What the records are read from: one path, several, or records already read."""
+
+
+def as_data(data: Data) -> str | os.PathLike[str] | list[str | os.PathLike[str]] | RecordSet:
+    """``data`` with an iterable of paths made a list (so it can be checked, then read)."""
+    if isinstance(data, (RecordSet, str, os.PathLike)):
+        return data
+    return list(data)
+
+
+def refuse_repeated_data(name: str, data: Data, data_format: str = "csv") -> None:
+    """Refuse ``data`` (the argument ``name``) naming one file twice, however spelt
+    (:func:`~planner.personalization.recordings.refuse_repeated_files`); for highD, one
+    recording twice (a directory and its ``NN_tracks.csv``, say). Looks the paths up only, so
+    it runs before anything is read or written. ``data`` must not be a one-pass iterator
+    (:func:`as_data`)."""
+    if isinstance(data, RecordSet):
+        return
+    paths = [data] if isinstance(data, (str, os.PathLike)) else list(data)
+    if data_format == "highd":
+        paths = [t[0] for p in paths for t in recording_files(p)]
+    refuse_repeated_files(name, paths)
+
+
+def read_driver_records(data: Data, reading: ReadOptions | None = None) -> RecordSet:
     """Read the records of one driver from CSV files or highD recordings (see the readers),
     as ``reading`` (a :class:`ReadOptions` or a mapping of its fields; None: the defaults)
     says. A :class:`~planner.personalization.recordings.RecordSet` is returned as it is.
+    A file named twice in ``data`` is refused (:func:`refuse_repeated_data`).
     """
     reading = as_config("reading", reading, ReadOptions)
     if isinstance(data, RecordSet):
         return data
+    paths = [data] if isinstance(data, (str, os.PathLike)) else list(data)
+    refuse_repeated_data("data", paths, reading.data_format)
     if reading.data_format == "csv":
         return read_records(
-            data,
+            paths,
             driver=reading.driver,
             time_window=reading.time_window,
             skip_invalid=reading.skip_invalid,
             lane_width=reading.lane_width,
         )
     return read_highd(
-        data,
+        paths,
         vehicle_ids=reading.driver,
         classes=reading.vehicle_classes,
         time_window=reading.time_window,

@@ -19,11 +19,16 @@ column         unit       meaning
 Validation collects *every* problem as one :class:`Problem` line naming the file, the row (its
 line number in the file, the header being line 1), the column and the value: a missing file or
 column, a row with the wrong number of fields, an empty, non-numeric or non-finite value, a
-speed ≤ 0, ``sx_min`` ≤ 0, ``sx_min`` ≥ ``sx_max``, an ``sx`` outside [``sx_min``, ``sx_max``].
-Rows of other drivers and outside the time window are not checked (they are not used). In
-strict mode (the default) any problem raises one :class:`RecordsError` listing all lines; with
-``skip_invalid=True`` invalid rows are dropped and kept in :attr:`RecordSet.rejected` with their
-reasons. A problem with the file itself (missing, unreadable, missing column) cannot be skipped.
+speed, ``sx_min``, ``sx_max`` or ``lane_width`` outside its bound (:mod:`lc_env.bounds`),
+``sx_min`` ≥ ``sx_max``, an ``sx`` outside [``sx_min``, ``sx_max``],
+a blank row (an empty line, or every field empty such as ``,,,``) with a row after it. Blank
+rows after the last row that holds a value are the file's end (an editor's or a spreadsheet's
+trailing empty lines) and are not rows. Rows of other drivers and outside the time window are
+not checked (they are not used). In strict mode (the default) any problem raises one
+:class:`RecordsError` listing all lines; with ``skip_invalid=True`` invalid rows are dropped and
+kept in :attr:`RecordSet.rejected` with their reasons. A problem with the file itself (missing,
+unreadable, missing column) cannot be skipped, nor can one file named twice (however spelt:
+:func:`refuse_repeated_files`).
 """
 
 from __future__ import annotations
@@ -42,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lc_env.bounds import LANE_WIDTH, LENGTH, SPEED
 from lc_env.constants import DEFAULT_LANE_WIDTH, kmh_to_mps, mps_to_kmh
 from planner.columns import ScenarioColumns
 from planner.datasets import Dataset
@@ -60,6 +66,7 @@ __all__ = [
     "open_csv_table",
     "read_csv_table",
     "RECORD_COLUMNS",
+    "refuse_repeated_files",
 ]
 
 RECORD_COLUMNS = ("sx_min", "sx_max", "sx")
@@ -344,6 +351,11 @@ def _number(text: str | None) -> tuple[float | None, str | None, str | None]:
     return v, None, None
 
 
+def is_blank(fields: list[str]) -> bool:
+    """Whether a CSV row is blank: an empty line, or every field empty or spaces (``,,,``)."""
+    return not any(f.strip() for f in fields)
+
+
 @dataclass(frozen=True)
 class CsvTable:
     """The header (stripped) and the non-blank rows of one CSV file, each row with its line
@@ -356,11 +368,15 @@ class CsvTable:
 class CsvStream:
     """The header (stripped) of one open CSV file and, when iterated, its non-blank rows as
     ``(line, fields)`` (the header is line 1), read one at a time so memory does not grow with
-    the file. A file that turns out not to be CSV part-way appends a problem to ``problems``,
+    the file; with ``blanks=True`` its blank rows (:func:`is_blank`) too, for the caller to
+    report. A file that turns out not to be CSV part-way appends a problem to ``problems``,
     ends the iteration and sets :attr:`failed`. Use as a context manager (closes the file)."""
 
-    def __init__(self, name: str, fh: io.TextIOBase, problems: list[Problem]) -> None:
+    def __init__(
+        self, name: str, fh: io.TextIOBase, problems: list[Problem], *, blanks: bool = False
+    ) -> None:
         self.name, self._fh, self._problems = name, fh, problems
+        self.blanks = blanks
         self._reader = csv.reader(fh)
         self.failed = False
         self.header: list[str] | None = None
@@ -390,7 +406,7 @@ class CsvStream:
             for fields in reader:
                 line = prev_line + 1
                 prev_line = reader.line_num
-                if fields and any(f.strip() for f in fields):  # blank lines are skipped
+                if self.blanks or not is_blank(fields):
                     yield line, fields
         except (csv.Error, UnicodeDecodeError) as exc:
             self._fail(exc)
@@ -450,13 +466,48 @@ class _FileResult:
         if room > 0:
             self.row_problems.extend(probs[:room])
 
+    def reject_blank(self, name: str, blank: _BlankRows) -> None:
+        """The blank rows ``blank`` holds (a row with a value came after them) as read and
+        rejected rows, each with its problem as any bad row (:meth:`reject`); empties
+        ``blank``."""
+        for line in blank.lines:
+            self.n_rows += 1
+            self.n_checked += 1
+            problem = Problem(name, f"row {line}", None, None, "blank row (no values)", "blank row")
+            self.reject([problem], room=MAX_KEPT_PROBLEMS - len(self.row_problems))
+        # Past the lines kept no Problem would be kept either (reject's room is 0): counted.
+        rest = blank.n - len(blank.lines)
+        self.n_rows += rest
+        self.n_checked += rest
+        self.n_rejected += rest
+        self.problem_kinds["blank row"] += rest
+        blank.lines.clear()
+        blank.n = 0
+
+
+@dataclass
+class _BlankRows:
+    """Blank rows not yet followed by a row with a value: their count and the line numbers of
+    the first :data:`MAX_KEPT_PROBLEMS` (a run of a million blank lines costs no memory)."""
+
+    lines: list[int] = field(default_factory=list)
+    n: int = 0
+
+    def add(self, line: int) -> None:
+        self.n += 1
+        if len(self.lines) < MAX_KEPT_PROBLEMS:
+            self.lines.append(line)
+
 
 _RECORD_FLOATS: tuple[str, ...] = ("speed", "sx_min", "sx_max", "sx", "lane_width", "timestamp")
 
 
-def open_csv_table(path: Path, problems: list[Problem]) -> CsvStream | None:
-    """The file as a :class:`CsvStream`; None (with a problem appended to ``problems``) if it
-    is missing, not a regular file, larger than :data:`MAX_INPUT_BYTES`, unreadable or empty."""
+def open_csv_table(
+    path: Path, problems: list[Problem], *, blanks: bool = False
+) -> CsvStream | None:
+    """The file as a :class:`CsvStream` (yielding blank rows too with ``blanks``); None (with a
+    problem appended to ``problems``) if it is missing, not a regular file, larger than
+    :data:`MAX_INPUT_BYTES`, unreadable or empty."""
     name = str(path)
     try:
         # Opened without blocking (a FIFO would wait forever), then the open file is checked.
@@ -482,7 +533,7 @@ def open_csv_table(path: Path, problems: list[Problem]) -> CsvStream | None:
             Problem(name, None, None, None, f"cannot read file ({exc.strerror or exc})", "file")
         )
         return None
-    stream = CsvStream(name, fh, problems)
+    stream = CsvStream(name, fh, problems, blanks=blanks)
     if stream.failed:
         fh.close()
         return None
@@ -584,8 +635,9 @@ class _RowReader:
         lo, hi, sx = values.get("sx_min"), values.get("sx_max"), values.get("sx")
         self._check_range(fields, lo, hi, sx, bad)
         sy = values.get("lane_width", self.default_lane_width)
-        if sy <= 0:
-            bad("lane_width", self._cell(fields, "lane_width"), "must be > 0", "lane_width <= 0")
+        if not LANE_WIDTH.contains(sy):
+            msg = f"must be in {LANE_WIDTH.text()}"
+            bad("lane_width", self._cell(fields, "lane_width"), msg, "lane_width out of range")
         if probs:
             return None, probs
         # No problem: every value was read.
@@ -628,14 +680,17 @@ class _RowReader:
         speed = None
         if "speed_mps" in values:
             speed = values["speed_mps"]
-            if speed <= 0:
-                bad("speed_mps", self._cell(fields, "speed_mps"), "speed must be > 0", "speed <= 0")
+            if not SPEED.contains(speed):
+                msg = f"speed must be in {SPEED.text()}"
+                bad("speed_mps", self._cell(fields, "speed_mps"), msg, "speed out of range")
                 speed = None
         if "speed_kmh" in values:
             kmh = values["speed_kmh"]
             raw = self._cell(fields, "speed_kmh")
-            if kmh <= 0:
-                bad("speed_kmh", raw, "speed must be > 0", "speed <= 0")
+            if not SPEED.contains(kmh_to_mps(kmh)):
+                lo_kmh, hi_kmh = mps_to_kmh(SPEED.minimum), mps_to_kmh(SPEED.maximum)
+                msg = f"speed must be in [{lo_kmh:g}, {hi_kmh:g}] km/h"
+                bad("speed_kmh", raw, msg, "speed out of range")
             elif "speed_mps" in values and speed is not None:
                 if abs(kmh - mps_to_kmh(speed)) > _SPEED_AGREEMENT_KMH:
                     msg = f"disagrees with speed_mps = {speed!r} m/s ({mps_to_kmh(speed):.3f} km/h)"
@@ -653,8 +708,10 @@ class _RowReader:
         bad: Callable,
     ) -> None:
         cell = self._cell
-        if lo is not None and lo <= 0:
-            bad("sx_min", cell(fields, "sx_min"), "must be > 0", "sx_min <= 0")
+        msg = f"must be in {LENGTH.text()}"
+        for name, value in (("sx_min", lo), ("sx_max", hi)):
+            if value is not None and not LENGTH.contains(value):
+                bad(name, cell(fields, name), msg, f"{name} out of range")
         if lo is not None and hi is not None and lo >= hi:
             msg = f"must be < sx_max = {cell(fields, 'sx_max')}"
             bad("sx_min", cell(fields, "sx_min"), msg, "sx_min >= sx_max")
@@ -671,7 +728,7 @@ def _read_one(
 ) -> _FileResult:
     """Read and check one CSV file (see :class:`_FileResult`)."""
     result = _FileResult()
-    stream = open_csv_table(path, result.problems)
+    stream = open_csv_table(path, result.problems, blanks=True)
     if stream is None or stream.header is None:  # (an open stream has its header)
         return result
     with stream:
@@ -680,7 +737,15 @@ def _read_one(
             return result
         reader = _RowReader(str(path), stream.header, driver, window, default_lane_width)
         names: dict[str, str] = {}
+        # A blank row is a bad row like any other (a record lost?), of no driver or time; but
+        # blank rows after the last row with a value are the file's end, not rows: so they are
+        # held until such a row comes.
+        blank = _BlankRows()
         for line, fields in stream:
+            if is_blank(fields):
+                blank.add(line)
+                continue
+            result.reject_blank(str(path), blank)
             result.n_rows += 1
             if not reader.selected(fields):
                 if len(result.drivers_seen) <= _MAX_DRIVERS_SEEN:
@@ -706,6 +771,46 @@ def _read_one(
 _MAX_DRIVERS_SEEN = 1_000  # other drivers remembered for the "nothing selected" message
 
 
+def refuse_repeated_files(name: str, paths: Iterable[str | os.PathLike[str]]) -> None:
+    """Refuse one file named twice in ``paths`` (the argument ``name``), however spelt: the
+    same string, ``a.csv`` and ``./a.csv``, a symlink and its target, a hard link (the same
+    device and inode, as :func:`os.path.samefile` decides; a path that does not exist is
+    compared resolved). Only looks the paths up: no file is opened.
+
+    Raises:
+        ValueError: one line naming ``name`` and both spellings.
+    """
+    # Refused, not read once: whoever names a file twice has most likely mistyped the name of
+    # another file, which would otherwise go unread without a word (and reading it twice
+    # would count every record twice).
+    seen: dict[tuple[object, ...], str] = {}
+    for path in paths:
+        key, again = _file_identity(path), str(path)
+        if key in seen:
+            first = seen[key]
+            what = (
+                f"{first!r} twice"
+                if first == again
+                else f"the same file twice, {first!r} and {again!r}"
+            )
+            raise ValueError(
+                f"{name} names {what}; give each file once (is one a typo for another file?)"
+            )
+        seen[key] = again
+
+
+def _file_identity(path: str | os.PathLike[str]) -> tuple[object, ...]:
+    """``(device, inode)`` of the file ``path`` names (symlinks followed); the resolved path
+    when it cannot be looked up (it does not exist, say)."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        st = None
+    if st is not None and st.st_ino:  # (0: a file system without inode numbers)
+        return ("file", st.st_dev, st.st_ino)
+    return ("path", os.path.normcase(os.path.realpath(path)))
+
+
 def read_records(
     paths: str | os.PathLike[str] | Iterable[str | os.PathLike[str]],
     *,
@@ -717,7 +822,8 @@ def read_records(
     """Read recorded lane changes from one or more CSV files (schema: module docstring).
 
     Args:
-        paths: a CSV path or several.
+        paths: a CSV path or several, each once (one file named twice, however spelt, is
+            refused before any is read: :func:`refuse_repeated_files`).
         driver: keep rows whose ``driver`` column equals this (compared as text).
         time_window: ``(start, end)`` in seconds or ISO 8601; keep rows with start ≤ t ≤ end.
         skip_invalid: drop invalid rows (reported in ``rejected``) instead of refusing the input.
@@ -726,14 +832,16 @@ def read_records(
     Raises:
         RecordsError: listing every problem, one per line (in strict mode any problem; with
             ``skip_invalid`` only problems with a file as a whole).
+        ValueError: a bad argument (a file named twice, say), or no row selected.
     """
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
-    paths = [Path(p) for p in paths]
-    if not paths:
+    given = list(paths)
+    if not given:
         raise ValueError("paths: give at least one CSV file")
-    if not (math.isfinite(float(lane_width)) and float(lane_width) > 0):
-        raise ValueError(f"lane_width must be > 0, got {lane_width!r}")
+    refuse_repeated_files("paths", given)  # as given: the message shows the user's spellings
+    paths = [Path(p) for p in given]
+    LANE_WIDTH.check("lane_width", lane_width)
     window = parse_time_window(time_window)
     drv = None if driver is None else str(driver).strip()
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lc_env.bounds import ACCEL_LIMIT, SPEED
 from lc_env.constants import DEFAULT_LANE_WIDTH, MPS_PER_KMH, SPEED_RANGE_KMH, G
 from lc_env.scenarios.synthetic import sample_synthetic_batch
 from lc_env.validation import require_positive
@@ -74,7 +75,7 @@ class DriverRule:
 
     def limit(self, speed: object) -> np.ndarray:
         """a(V_s), m/s², for speeds in m/s."""
-        v = require_positive("speed", speed)
+        v = SPEED.check("speed", speed)
         return self.a_ref * (v / self.reference_speed) ** self.exponent
 
     def sx(self, X: np.ndarray, lane_width: float = DEFAULT_LANE_WIDTH) -> np.ndarray:
@@ -111,7 +112,7 @@ def synthetic_driver(
         rule: the driver's :class:`DriverRule` (overrides ``a_lim``).
         relative_noise: standard deviation of the multiplicative noise (0.05: 5 % of S_x).
     """
-    rule = DriverRule(a_ref=float(require_positive("a_lim", a_lim))) if rule is None else rule
+    rule = DriverRule(a_ref=float(ACCEL_LIMIT.check("a_lim", a_lim))) if rule is None else rule
     if not noise_std >= 0:
         raise ValueError(f"noise_std must be >= 0, got {noise_std!r}")
     if not relative_noise >= 0:

@@ -30,7 +30,6 @@ Pipeline of :func:`personalize_from_records`:
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -50,11 +49,14 @@ from planner.personalization.options import (
     GATES,
     MIN_HELD_OUT,
     P_HEADS,
+    Data,
     PersonalizeConfig,
     ReadOptions,
+    as_data,
     baseline_row_count,
     min_records,
     read_driver_records,
+    refuse_repeated_data,
     split_sizes,
 )
 from planner.personalization.recordings import RecordSet
@@ -221,7 +223,7 @@ def _write_outputs(
 
 
 def personalize_from_records(
-    data: str | os.PathLike[str] | Iterable[str | os.PathLike[str]] | RecordSet,
+    data: Data,
     out_dir: str | os.PathLike[str],
     *,
     base: Any = "planner-pcomf",
@@ -238,7 +240,8 @@ def personalize_from_records(
     Args:
         data: CSV file(s) (schema: :mod:`planner.personalization.recordings`), highD
             recording(s) (:mod:`planner.personalization.highd`), or a
-            :class:`~planner.personalization.recordings.RecordSet`.
+            :class:`~planner.personalization.recordings.RecordSet`. A file named twice
+            (however spelt) is refused before anything is read or written.
         out_dir: output directory; replaced atomically when everything succeeded.
         base: a shipped planner name (default ``"planner-pcomf"``), a planner directory, or a
             planner object; its backbone and B head are reused unchanged.
@@ -255,13 +258,16 @@ def personalize_from_records(
 
     Raises:
         RecordsError: malformed input (one line per problem).
-        ValueError: too few records (saying how many are needed) or a bad argument.
+        ValueError: too few records (saying how many are needed) or a bad argument (a file
+            named twice in ``data``, say).
     """
     reading = as_config("reading", reading, ReadOptions)
     config = as_config("config", config, PersonalizeConfig)
     if not isinstance(config, PersonalizeConfig):
         raise ValueError(f"config must be a PersonalizeConfig, got {type(config).__name__}")
     seed = require_int("seed", seed, minimum=0)
+    data = as_data(data)
+    refuse_repeated_data("data", data, reading.data_format)  # before out_dir is claimed
     # Held from here: a second run into out_dir fails at once, not after the training.
     out = claim_output("out_dir", out_dir, "dir", "personalize")
     try:
