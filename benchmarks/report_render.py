@@ -980,7 +980,30 @@ class Results:
         return self._docs[section]
 
 
+def _limits_table() -> str:
+    from planner.limits import markdown_table
+
+    return markdown_table()
+
+
+def _bounds_table() -> str:
+    from planner.limits import physical_table
+
+    return physical_table()
+
+
+CODE = "code"
+"""The section of blocks made from the code itself, not from a results file."""
+
+CODE_BLOCKS: dict[str, Callable[[], str]] = {"limits": _limits_table, "bounds": _bounds_table}
+"""Name → the function making a block of the ``code`` section (no measurement in it)."""
+
+
 def render_block(results: Results, section: str, name: str) -> str:
+    if section == CODE:
+        if name not in CODE_BLOCKS:
+            raise ValueError(f"generated block {section}/{name}: no such renderer")
+        return CODE_BLOCKS[name]()
     if name not in BLOCKS.get(section, {}):
         raise ValueError(f"generated block {section}/{name}: no such renderer")
     return BLOCKS[section][name](results[section]["results"])
@@ -1010,7 +1033,8 @@ def render_text(text: str, results: Results) -> str:
 
 
 def sections_used(text: str) -> set[str]:
-    return {m["section"] for m in BLOCK.finditer(text)} | {
+    """The results sections ``text`` draws on (the ``code`` section needs no file)."""
+    return ({m["section"] for m in BLOCK.finditer(text)} - {CODE}) | {
         m["section"] for m in VALUE.finditer(text)
     }
 

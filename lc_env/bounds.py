@@ -73,10 +73,11 @@ class Bound:
         return arr
 
     def check_float(self, name: str, value: float) -> float:
-        """:meth:`check` for one Python float, without numpy (the scalar fast paths)."""
-        if self.minimum <= value <= self.maximum:
+        """:meth:`check` for one real number, without numpy when it is in range (the scalar
+        fast paths); returns it as a float."""
+        if type(value) is float and self.minimum <= value <= self.maximum:
             return value
-        return float(self.check(name, value))  # words the error (NaN, inf or out of range)
+        return float(self.check(name, value))  # anything else: converted, or the error worded
 
 
 SPEED = Bound(

@@ -336,10 +336,18 @@ def score_one(
 ) -> dict[str, float | bool | int]:
     """:func:`score` for one lane change, in plain Python floats (the environment's fast path).
 
-    The formulas of :func:`score` (one definition, :func:`_figures`); inputs are trusted to be
-    valid (the environment validates them, and passes a :class:`Family`, or None for the cubic),
-    so nothing here allocates numpy arrays.
+    The formulas of :func:`score` (one definition, :func:`_figures`), with the same checks
+    (:mod:`lc_env.bounds`, ``sx_min < sx_max``) done on plain floats, so that a valid call
+    allocates no numpy array; ``family`` is a :class:`Family`, or None for the cubic.
     """
+    sx = LENGTH.check_float("sx", sx)
+    speed = SPEED.check_float("speed", speed)
+    sx_min = LENGTH.check_float("sx_min", sx_min)
+    sx_max = LENGTH.check_float("sx_max", sx_max)
+    if not sx_min < sx_max:
+        raise ValueError(f"sx_min must be < sx_max, got sx_min={sx_min!r}, sx_max={sx_max!r}")
+    a_lim = ACCEL_LIMIT.check_float("a_lim", a_lim)
+    lane_width = LANE_WIDTH.check_float("lane_width", lane_width)
     fam = CUBIC if family is None else family
     sx_star, reachable = optimal_sx_one(speed, sx_min, sx_max, a_lim, lane_width, family)
     cfg = config or _DEFAULT_CONFIG

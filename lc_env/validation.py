@@ -16,6 +16,7 @@ import numpy as np
 _C = TypeVar("_C")
 
 __all__ = [
+    "as_real_array",
     "as_float_array",
     "as_float_vector",
     "require_positive",
@@ -37,12 +38,46 @@ def _first_bad(arr: np.ndarray, bad: np.ndarray) -> str:
     return f"{value!r}{where}"
 
 
-def as_float_array(name: str, value: object) -> np.ndarray:
-    """Return ``value`` as a float64 array, refusing non-numeric, NaN and inf entries."""
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
+def as_real_array(name: str, value: object) -> np.ndarray:
+    """``value`` as a float64 array, from real floating or integer data only.
+
+    Booleans, dates, durations, strings, objects and masked arrays with masked entries (whose
+    hidden values would be used) are refused by their dtype, before any conversion parses or
+    guesses: numpy would read ``"25"`` as 25.0 and a ``timedelta64`` as its count of ticks.
+    A Python int too large for a float (``10**400``) is refused too. NaN and inf pass (see
+    :func:`as_float_array`)."""
+    if isinstance(value, np.ma.MaskedArray):
+        if np.ma.is_masked(value):
+            raise ValueError(
+                f"{name} must not have masked entries (their hidden values would be used); "
+                "fill or drop them first"
+            )
+        value = value.data
+    try:  # numpy's reading of the value's type, without converting yet
+        dtype = value.dtype if isinstance(value, np.ndarray) else np.asarray(value).dtype
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{name} must be numeric, got {value!r}") from None
+    if dtype.kind not in "fiu":
+        what = "a number too large for a float" if dtype.kind == "O" else f"dtype {dtype}"
+        raise ValueError(
+            f"{name} must hold real numbers (a float or integer dtype), got {what}: {_short(value)}"
+        )
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name} must be numeric, got {_short(value)}") from None
+
+
+def _short(value: object) -> str:
+    """``repr(value)``, cut to 80 characters (an array of a million strings is one line)."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def as_float_array(name: str, value: object) -> np.ndarray:
+    """Return ``value`` as a float64 array of real numbers (:func:`as_real_array`), refusing
+    NaN and inf entries."""
+    arr = as_real_array(name, value)
     finite = np.isfinite(arr)
     if not finite.all():
         raise ValueError(f"{name} must be finite, got {_first_bad(arr, ~finite)}")

@@ -39,8 +39,8 @@ def _one_line(capsys, needle):
         (["scenarios", "--traffic", "synthetic", "--seed", str(2**200), "--n", "5"],
          "--seed must be"),
         (["scenarios", "--traffic", "synthetic", "--n", "1000000000000"], "--n must be"),
-        (["datasets", "--n", "10000000000"], "n must be an integer in [1, 10000000]"),
-        (["train", "--seed", "-1", "--models", "benchmark-1"], "--seed must be an integer >= 0"),
+        (["datasets", "--n", "10000000000"], "--n must be an integer in [1, 10,000,000] rows, got 10000000000"),
+        (["train", "--seed", "-1", "--models", "benchmark-1"], "--seed must be an integer in [0, 2^63 − 1], got -1"),
         (["perf", "--quick", "--json", ""], "--json must be a file path"),
     ],
 )  # fmt: skip
@@ -91,7 +91,8 @@ def test_a_tau_step_too_fine_is_refused(driver_csv, tmp_path, capsys):
     argv = ["personalize", "--data", str(driver_csv), "--out", str(tmp_path / "o"),
             "--tau-step", "1e-12"]  # fmt: skip
     assert main(argv) == 2
-    _one_line(capsys, "thresholds")
+    # The flag's range (planner.limits) keeps the τ grid within MAX_TAU_VALUES thresholds.
+    _one_line(capsys, "--tau-step must be a number in [0.0001, 1], got 1e-12")
     assert not (tmp_path / "o").exists()
 
 

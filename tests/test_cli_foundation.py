@@ -19,8 +19,14 @@ def test_plan_representative_case(capsys):
     "argv, needle",
     [
         (["plan", "--sx-min", "100", "--sx-max", "50"], "--sx-min must be < --sx-max"),
-        (["plan", "--speed-kmh", "-3"], "--speed-kmh must be > 0"),
-        (["plan", "--speed-kmh", "nan"], "--speed-kmh must be finite"),
+        (
+            ["plan", "--speed-kmh", "-3"],
+            "--speed-kmh must be a number in [3.6, 360] km/h, got -3.0",
+        ),
+        (
+            ["plan", "--speed-kmh", "nan"],
+            "--speed-kmh must be a number in [3.6, 360] km/h, got nan",
+        ),
         (["datasets"], "nothing to do"),
     ],
 )
@@ -54,14 +60,14 @@ def test_import_planner_is_light():
     "argv, needle",
     [
         (["render", "--out", "new/x.jpg"], "--out must name a .gif file, got 'new/x.jpg'"),
-        (["render", "--out", "new/x.gif", "--fps", "200"], "--fps must be in [1, 100]"),
-        (["render", "--out", "new/x.gif", "--seed", "-1"], "--seed must be an integer >= 0"),
+        (["render", "--out", "new/x.gif", "--fps", "200"], "--fps must be a number in [1, 100] frames/s, got 200.0"),
+        (["render", "--out", "new/x.gif", "--seed", "-1"], "--seed must be an integer in [0, 2^63 − 1], got -1"),
         (["perf", "--markdown", " ", "--json", "new/p.json"], "--markdown must be a file path"),
         (["datasets", "--plot", "new/f.jpg"], "--plot must name a .png file"),
         (["personalize", "--data", "d.csv", "--out", "new", "--vehicle-class", "Car"],
          "--vehicle-class and --out-of-range apply to --format highd only"),
         (["personalize", "--data", "d.csv", "--out", "new", "--p-hidden", "0"],
-         "p_hidden must be an integer in [1,"),
+         "--p-hidden must be an integer in [1, 4,096] units, got 0"),
     ],
 )  # fmt: skip
 def test_the_args_refuse_bad_values_before_anything_is_touched(tmp_path, monkeypatch, capsys,

@@ -95,7 +95,7 @@ def test_train_refuses_bad_arguments_without_writing(tmp_path, capsys):
     out = tmp_path / "m"
     assert main(["train", "--out", str(out), "--max-epochs", "0", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "max_epochs" in err[0]
+    assert len(err) == 1 and "--max-epochs must be an integer in [1, 50,000]" in err[0]
     assert not out.exists()
 
 

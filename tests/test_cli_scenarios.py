@@ -35,7 +35,10 @@ def test_scenarios_command_writes_csv_and_png_matching_env_resets(tmp_path, caps
     [
         (["scenarios", "--n", "0"], "--n must be an integer in [1,"),
         (["scenarios", "--traffic", "synthetic", "--plot", "x.jpg"], "--plot must name a .png"),
-        (["scenarios", "--traffic", "synthetic", "--lane-width", "-1"], "--lane-width must be > 0"),
+        (
+            ["scenarios", "--traffic", "synthetic", "--lane-width", "-1"],
+            "--lane-width must be a number in [1, 10] m, got -1.0",
+        ),
     ],
 )
 def test_scenarios_bad_input_is_one_line(argv, needle, capsys):

@@ -248,7 +248,7 @@ def test_shipped_agent_loads_and_predicts(name):
     "changes, needle",
     [
         ({"algo": "dqn"}, "algo must be one of"),
-        ({"timesteps": 0}, "timesteps must be an integer in [1, 1000000000]"),
+        ({"timesteps": 0}, "timesteps must be an integer in [1, 50000000]"),
         ({"net_arch": ()}, "net_arch must be positive"),
         ({"gamma": 1.5}, "gamma must be a finite number >= 0 and <= 1"),
         ({"ent_coef": "lots"}, "ent_coef must be 'auto', 'auto_<number>' or a number"),

@@ -163,7 +163,10 @@ def test_failed_run_keeps_previous_results(tmp_path, monkeypatch):
         (["benchmark", "--episodes", "0"], "episodes must be an integer in [1,"),
         (["benchmark", "--policies", "nonsense"], "nonsense"),
         (["benchmark", "--policies", "os:path@sporty"], "profile must be one of"),
-        (["benchmark", "--lane-width", "nan"], "lane_width"),
+        (
+            ["benchmark", "--lane-width", "nan"],
+            "--lane-width must be a number in [1, 10] m, got nan",
+        ),
     ],
 )
 def test_cli_bad_input_one_line(argv, needle, capsys, tmp_path):

@@ -26,8 +26,10 @@ MAX_LAYERS = 16
 MAX_LAYER_WIDTH = 4096
 """Widest hidden layer an agent's network may have (the agent artifact refuses wider)."""
 
-MAX_TIMESTEPS = 1_000_000_000
-"""Most environment steps (``timesteps``, ``learning_starts``, ``eval_freq``)."""
+MAX_TIMESTEPS = 50_000_000
+"""Most environment steps (``timesteps``, ``learning_starts``, ``eval_freq``): TD3 trained
+50,000 steps in 42 s on the 2-core build machine (docs/rl.md), so the most is about 12 hours
+there, under a day."""
 MAX_BUFFER_SIZE = 10_000_000
 """Largest replay buffer: SB3 allocates it whole, about 40 bytes per transition (0.4 GB here)."""
 MAXIMA = MappingProxyType({

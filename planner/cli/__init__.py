@@ -2,8 +2,11 @@
 
 Each subcommand lives in its own module of this package and exposes ``register(subparsers)``
 and ``run(args)``: argument parsing, then one call into the layers below. Heavy imports happen
-inside ``run``, so ``--help`` is quick. A user's mistake (``ValueError``, a missing file) or a
-missing extra (:class:`lc_env.extras.MissingExtra`) prints one line and exits with status 2.
+inside ``run``, so ``--help`` is quick. A user's mistake prints one line and exits with status 2,
+before any output is written: a flag argparse cannot parse, a numeric flag outside its range
+(:mod:`planner.limits`, checked before the command runs), a ``ValueError`` or a missing file
+from the command, a missing extra (:class:`lc_env.extras.MissingExtra`). The usage stays on
+``--help``.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import typing
 from collections.abc import Sequence
 
 # Order is the order shown by --help.
@@ -32,8 +36,16 @@ class CommandError(Exception):
     """A failure to report to the user in one line (exit status 2)."""
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose parse errors are one line and exit status 2: argparse's own
+    prints the whole usage block first. Subcommand parsers are made of the same class."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="lc-planner",
         description="Personalized lane-change trajectory planning (cubic model + dual-head gated MLP).",
     )
@@ -50,6 +62,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from planner.io.atomic import claims_released
 
     try:
+        from planner.limits import check_flags
+
+        check_flags(args.command, args)  # every numeric flag in range, before any work
         with claims_released():  # a command holds its output paths until it returns
             return int(args.func(args) or 0)
     except (CommandError, ValueError, MissingExtra) as exc:

@@ -12,37 +12,9 @@ from typing import Any
 import numpy as np
 
 from lc_env.bounds import LENGTH, SPEED
-from lc_env.validation import as_float_array, require_ordered_range
+from lc_env.validation import as_float_array, as_real_array, require_ordered_range
 
 __all__ = ["validate_inputs", "validated_columns"]
-
-
-def _as_real_array(X: Any) -> np.ndarray:
-    """X as float64, from real floating or integer data only: booleans, dates, durations,
-    strings, objects and masked arrays (whose hidden values would be planned) are refused by
-    their dtype, before any conversion parses or guesses."""
-    if isinstance(X, np.ma.MaskedArray):
-        if np.ma.is_masked(X):
-            raise ValueError(
-                "X must not have masked entries (their hidden values would be planned); fill "
-                "or drop them first (X.filled(...), or the rows of ~X.mask.any(axis=1))"
-            )
-        X = X.data
-    if isinstance(X, np.ndarray):
-        dtype = X.dtype
-    else:
-        try:  # a list or a scalar: numpy's own reading of it, without converting yet
-            dtype = np.asarray(X).dtype
-        except (TypeError, ValueError, OverflowError):
-            raise ValueError(f"X must be numeric [speed, sx_min, sx_max], got {X!r}") from None
-    if dtype.kind not in "fiu":
-        raise ValueError(
-            f"X must hold real numbers (a float or integer dtype), got dtype {dtype} ({dtype.kind!r})"
-        )
-    try:
-        return np.asarray(X, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError):
-        raise ValueError(f"X must be numeric [speed, sx_min, sx_max], got {X!r}") from None
 
 
 def validate_inputs(X: Any) -> np.ndarray:
@@ -52,7 +24,7 @@ def validate_inputs(X: Any) -> np.ndarray:
     value outside its bound (:mod:`lc_env.bounds`: speed in [1, 100] m/s, sx_min and sx_max in
     [1, 10,000] m) or sx_min ≥ sx_max.
     """
-    arr = _as_real_array(X)
+    arr = as_real_array("X", X)
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != 3:

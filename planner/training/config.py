@@ -19,8 +19,10 @@ MAX_LAYERS = 16
 """Most hidden layers of the backbone or the residual P head."""
 MAX_LAYER_WIDTH = 4096
 """Widest hidden layer (a 4096-wide layer is already 16 M weights: far beyond this problem)."""
-MAX_EPOCHS = 100_000
-"""Most epochs (``max_epochs``, ``patience``, ``lr_patience``); the shipped models stop near 600."""
+MAX_EPOCHS = 50_000
+"""Most epochs (``max_epochs``, ``patience``, ``lr_patience``); the shipped models stop near 600.
+At the measured 1.4 s per epoch of the paper's 20,580 training rows (2-core build machine), the
+most is about 20 hours there, under a day."""
 MAX_BATCH_SIZE = 1_000_000
 """Largest minibatch (a dataset has at most :data:`planner.datasets.MAX_ROWS` rows)."""
 MAX_PHYSICS_DEGREE = 10

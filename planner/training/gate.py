@@ -60,7 +60,7 @@ from planner.inference.gate import (
     LogisticGate,
     gate_features,
 )
-from planner.training.limits import MIN_GATE_RECORDS
+from planner.training.limits import MAX_TAU_VALUES, MIN_GATE_RECORDS
 
 with requires("train", "planner training"):
     from sklearn.linear_model import LogisticRegression
@@ -84,10 +84,6 @@ LABEL_ROWS = ("personal", "personal+baseline")
 
 WEIGHTINGS = ("none", "error")
 """How the error-winner gate weighs its rows (see the module notes)."""
-
-
-MAX_TAU_VALUES = 10_000
-"""Most thresholds on the τ grid (each is one pass over the gate's validation rows)."""
 
 
 @dataclass(frozen=True)
