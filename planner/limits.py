@@ -81,7 +81,10 @@ class FlagRange:
     def check(self, flag: str, value: object) -> None:
         """Refuse ``value`` of ``flag`` outside the range with a ``ValueError`` naming both."""
         if isinstance(value, str):  # a flag that also takes words (--baseline-rows all)
-            return
+            try:  # a number written in the word is checked (--ent-coef 1e308, auto_1e308)
+                value = float(value.removeprefix("auto_"))
+            except ValueError:
+                return  # a word: the command's own check reads it
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f"{flag} must be a number in {self.text()}, got {value!r}")
         if not self.minimum <= value <= self.maximum:  # (False for NaN)
@@ -223,6 +226,9 @@ FLAG_RANGES: tuple[FlagRange, ...] = (
     FlagRange(("train-agent",), ("--n-epochs",), 1, MAXIMA["n_epochs"], "epochs",
               "PPO's passes over each rollout", "planner.agents.config.MAXIMA"),
     FlagRange(("train-agent",), ("--gamma",), 0.0, 1.0, "", "a discount factor"),
+    FlagRange(("train-agent",), ("--ent-coef",), 0.0, 100.0, "",
+              "the entropy bonus's weight (or 'auto', 'auto_<initial weight>'), far beyond any "
+              "use at 100 (SB3's 'auto' starts at 1)"),
     FlagRange(("train-agent",), ("--action-noise",), 0.0, 10.0, "",
               "σ of the exploration noise on actions in [-1, 1]: beyond 10 nearly every "
               "action is clipped to a bound"),

@@ -34,12 +34,15 @@ def _numeric(action: argparse.Action) -> bool:
     return callable(action.type) and isinstance(action.type("5"), int)
 
 
+WORD_OR_NUMBER = {("train-agent", "--ent-coef")}  # str flags that take a number too
+
+
 def _numeric_flags() -> set[tuple[str, str]]:
-    return {
+    return WORD_OR_NUMBER | {
         (name, a.option_strings[0])
         for name, sp in _subparsers().items()
         for a in sp._actions
-        if a.option_strings and a.type is not None and _numeric(a)
+        if a.option_strings and a.type not in (None, str) and _numeric(a)
     }
 
 
@@ -60,7 +63,7 @@ def test_each_range_matches_its_flags_type_and_destination():
     for (command, flag), r in _table().items():
         action = next(a for a in subs[command]._actions if flag in a.option_strings)
         assert action.dest == dest(flag), (command, flag)
-        integer = action.type is not float
+        integer = action.type not in (float, str)  # int, or a converter giving ints
         assert r.integer == integer, (command, flag)
 
 

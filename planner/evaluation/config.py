@@ -112,8 +112,9 @@ class StudyArgs:
             (``episodes.parquet``, typed columns, zstd: about 4× smaller and faster to write;
             needs the ``parquet`` extra).
         shard_episodes: episodes per shard; None for the traffic source's default
-            (:data:`SHARD_EPISODES`). Outputs depend on it only through batching of float32
-            network inference, and never on ``workers`` or ``ray``.
+            (:data:`SHARD_EPISODES`). Outputs depend on it not at all (a learned policy plans
+            each row the same whatever its batch: :mod:`planner.inference.compiled`), nor on
+            ``workers`` or ``ray``.
 
     Outputs are identical (``summary.json`` byte for byte, ``episodes.csv`` row for row) for the
     same arguments whatever ``workers`` and ``ray`` are.
@@ -183,8 +184,7 @@ class StudyArgs:
         """Episodes per shard: ``shard_episodes``, or the traffic source's default; with a
         ``commonroad-reactive`` policy, which takes a third of a second per episode, the
         highway default for either source, so that workers share its work and progress shows
-        (the learned policies' float32 batches, and so their last bits, can then differ from
-        a study without it)."""
+        (the results do not depend on the shard size)."""
         if self.shard_episodes:
             return self.shard_episodes
         if any(p in REACTIVE_POLICIES for p in self.policies):
