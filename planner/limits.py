@@ -25,13 +25,27 @@ from dataclasses import dataclass
 
 from lc_env.bounds import LANE_WIDTH, LENGTH, PHYSICAL, SPEED, Bound
 from lc_env.constants import mps_to_kmh
-from planner.agents.config import MAX_BUFFER_SIZE, MAX_TIMESTEPS, MAXIMA
+from planner.agents.config import (
+    LEARNING_RATE_RANGE,
+    MAX_ACTION_NOISE,
+    MAX_BUFFER_SIZE,
+    MAX_ENT_COEF,
+    MAX_TIMESTEPS,
+    MAXIMA,
+)
 from planner.agents.config import MAX_LAYER_WIDTH as AGENT_MAX_WIDTH
 from planner.datasets import MAX_ROWS
 from planner.evaluation.config import MAX_EPISODES, MAX_SHARD_EPISODES, MAX_WORKERS
 from planner.evaluation.scenarios import MAX_SCENARIOS
+from planner.perf.harness import MAX_REPEAT
 from planner.training.config import MAX_EPOCHS, MAX_LAYER_WIDTH, MAX_PHYSICS_DEGREE, MAX_THREADS
-from planner.training.limits import MAX_TAU_VALUES
+from planner.training.limits import (
+    GATE_C_RANGE,
+    HUBER_DELTA_RANGE,
+    MAX_DELTA,
+    MAX_TAU_VALUES,
+    VARPI_RANGE,
+)
 
 __all__ = ["FlagRange", "FLAG_RANGES", "SEED_MAX", "SB3_SEED_MAX", "check_flags", "ranges_of"]
 
@@ -174,9 +188,10 @@ FLAG_RANGES: tuple[FlagRange, ...] = (
               "planner.training.config.MAX_LAYER_WIDTH"),
     FlagRange(("train",), ("--residual-hidden",), 1, MAX_LAYER_WIDTH, "units", _WIDTH_WHY,
               "planner.training.config.MAX_LAYER_WIDTH"),
-    FlagRange(("train",), ("--huber-delta",), 1e-3, 100.0, "",
+    FlagRange(("train",), ("--huber-delta",), *HUBER_DELTA_RANGE, "",
               "δ of eq. (18) in the standardised (unit-variance) target scale: below 10⁻³ "
-              "the loss is nearly L1, above 100 nearly the squared error"),
+              "the loss is nearly L1, above 100 nearly the squared error",
+              "planner.training.limits.HUBER_DELTA_RANGE"),
     FlagRange(("train",), ("--threads",), 1, MAX_THREADS, "threads", _THREADS_WHY,
               "planner.training.config.MAX_THREADS"),
     FlagRange(("personalize",), ("--physics-degree",), 0, MAX_PHYSICS_DEGREE, "",
@@ -190,13 +205,15 @@ FLAG_RANGES: tuple[FlagRange, ...] = (
     FlagRange(("personalize",), ("--tau-step",), 1.0 / MAX_TAU_VALUES, 1.0, "",
               "each τ is one pass over the gate's validation rows: at most 10,000 of them",
               "planner.training.limits.MAX_TAU_VALUES"),
-    FlagRange(("personalize",), ("--varpi",), 1e-6, 1e6, "",
+    FlagRange(("personalize",), ("--varpi",), *VARPI_RANGE, "",
               "ϖ > 0 weighs the baseline-protection term of J; a weight of 10⁶ either way "
-              "already lets one term decide alone"),
-    FlagRange(("personalize",), ("--delta",), 0.0, LENGTH.maximum, "m",
-              "the tolerated rise of the baseline RMSE, at most the longest lane change"),
-    FlagRange(("personalize",), ("--gate-c",), 1e-6, 1e6, "",
-              "scikit-learn's inverse regularisation C > 0; beyond 10⁶ it is unregularised"),
+              "already lets one term decide alone", "planner.training.limits.VARPI_RANGE"),
+    FlagRange(("personalize",), ("--delta",), 0.0, MAX_DELTA, "m",
+              "the tolerated rise of the baseline RMSE, at most the longest lane change",
+              "planner.training.limits.MAX_DELTA"),
+    FlagRange(("personalize",), ("--gate-c",), *GATE_C_RANGE, "",
+              "scikit-learn's inverse regularisation C > 0; beyond 10⁶ it is unregularised",
+              "planner.training.limits.GATE_C_RANGE"),
     # --- SB3 agents ---
     FlagRange(_AGENTS, ("--timesteps",), 1, MAX_TIMESTEPS, "steps", _STEPS_WHY,
               "planner.agents.config.MAX_TIMESTEPS"),
@@ -212,9 +229,9 @@ FLAG_RANGES: tuple[FlagRange, ...] = (
               "planner.agents.config.MAXIMA"),
     FlagRange(("train-agent",), ("--net-arch",), 1, AGENT_MAX_WIDTH, "units",
               "the agent artifact refuses wider layers", "planner.agents.config.MAX_LAYER_WIDTH"),
-    FlagRange(("train-agent",), ("--learning-rate",), 1e-8, 1.0, "",
+    FlagRange(("train-agent",), ("--learning-rate",), *LEARNING_RATE_RANGE, "",
               "Adam's step size, far beyond any use either way (SB3's defaults: 3·10⁻⁴ to "
-              "10⁻³)"),
+              "10⁻³)", "planner.agents.config.LEARNING_RATE_RANGE"),
     FlagRange(("train-agent",), ("--batch-size", "--train-freq", "--n-steps"), 1,
               MAXIMA["batch_size"], "", "SB3's sizes; 10⁶ is beyond any useful value here",
               "planner.agents.config.MAXIMA"),
@@ -226,12 +243,12 @@ FLAG_RANGES: tuple[FlagRange, ...] = (
     FlagRange(("train-agent",), ("--n-epochs",), 1, MAXIMA["n_epochs"], "epochs",
               "PPO's passes over each rollout", "planner.agents.config.MAXIMA"),
     FlagRange(("train-agent",), ("--gamma",), 0.0, 1.0, "", "a discount factor"),
-    FlagRange(("train-agent",), ("--ent-coef",), 0.0, 100.0, "",
+    FlagRange(("train-agent",), ("--ent-coef",), 0.0, MAX_ENT_COEF, "",
               "the entropy bonus's weight (or 'auto', 'auto_<initial weight>'), far beyond any "
-              "use at 100 (SB3's 'auto' starts at 1)"),
-    FlagRange(("train-agent",), ("--action-noise",), 0.0, 10.0, "",
+              "use at 100 (SB3's 'auto' starts at 1)", "planner.agents.config.MAX_ENT_COEF"),
+    FlagRange(("train-agent",), ("--action-noise",), 0.0, MAX_ACTION_NOISE, "",
               "σ of the exploration noise on actions in [-1, 1]: beyond 10 nearly every "
-              "action is clipped to a bound"),
+              "action is clipped to a bound", "planner.agents.config.MAX_ACTION_NOISE"),
     FlagRange(("train-agent",), ("--threads",), 1, MAXIMA["threads"], "threads", _THREADS_WHY,
               "planner.agents.config.MAXIMA"),
     FlagRange(("train-agent",), ("--verbose",), 0, 2, "", "SB3's verbosity levels"),
@@ -241,9 +258,10 @@ FLAG_RANGES: tuple[FlagRange, ...] = (
               _THREADS_WHY, "planner.evaluation.config.MAX_WORKERS"),
     FlagRange(("render",), ("--fps",), 1.0, 100.0, "frames/s",
               "what a GIF viewer shows (GIF delays are in hundredths of a second)"),
-    FlagRange(("perf",), ("--repeat",), 1, 1_000, "runs",
+    FlagRange(("perf",), ("--repeat",), 1, MAX_REPEAT, "runs",
               "the default 5 repeats took 80 s on the 2-core build machine, so 1,000 take "
-              "about 4.5 hours (--training trains the five models once, not per repeat)"),
+              "about 4.5 hours (--training trains the five models once, not per repeat)",
+              "planner.perf.harness.MAX_REPEAT"),
 )  # fmt: skip
 """Every numeric flag of every subcommand, with its range (a test checks none is missing)."""
 

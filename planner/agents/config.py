@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
+from lc_env.bounds import LANE_WIDTH
 from lc_env.constants import DEFAULT_LANE_WIDTH, TRAFFIC_SOURCES
 from lc_env.profiles import PROFILES, profile_limit
 from lc_env.validation import require_choice, require_float, require_int
@@ -30,6 +31,14 @@ MAX_TIMESTEPS = 50_000_000
 """Most environment steps (``timesteps``, ``learning_starts``, ``eval_freq``): TD3 trained
 50,000 steps in 42 s on the 2-core build machine (docs/rl.md), so the most is about 12 hours
 there, under a day."""
+LEARNING_RATE_RANGE = (1e-8, 1.0)
+"""Adam's step size, far beyond any use either way (SB3's defaults: 3·10⁻⁴ to 10⁻³)."""
+MAX_ACTION_NOISE = 10.0
+"""Largest σ of the exploration noise on actions in [-1, 1]: beyond it nearly every action is
+clipped to a bound."""
+MAX_ENT_COEF = 100.0
+"""Largest entropy weight (``ent_coef``, or the initial one of ``auto_<value>``): far beyond any
+use (SB3's ``auto`` starts at 1)."""
 MAX_BUFFER_SIZE = 10_000_000
 """Largest replay buffer: SB3 allocates it whole, about 40 bytes per transition (0.4 GB here)."""
 MAXIMA = MappingProxyType({
@@ -133,10 +142,10 @@ class Args:
                 "gradient_steps must be a non-zero integer (-1: as many as steps collected), got 0"
             )
         self._check_net_arch()
-        require_float("learning_rate", self.learning_rate, 0.0, strict=True)
-        require_float("lane_width", self.lane_width, 0.0, strict=True)
+        require_float("learning_rate", self.learning_rate, *LEARNING_RATE_RANGE)
+        LANE_WIDTH.check("lane_width", self.lane_width)
         require_float("gamma", self.gamma, 0.0, 1.0)
-        require_float("action_noise", self.action_noise, 0.0)
+        require_float("action_noise", self.action_noise, 0.0, MAX_ACTION_NOISE)
         object.__setattr__(self, "ent_coef", self._checked_ent_coef())
         if self.algo == "ppo" and (self.n_steps * self.n_envs) % self.batch_size:
             raise ValueError(
@@ -176,8 +185,8 @@ class Args:
             raise ValueError(
                 f"ent_coef must be 'auto', 'auto_<number>' or a number, got {self.ent_coef!r}"
             ) from None
-        if not (math.isfinite(coef) and coef >= 0):
-            raise ValueError(f"ent_coef must be >= 0, got {self.ent_coef!r}")
+        if not (math.isfinite(coef) and 0 <= coef <= MAX_ENT_COEF):
+            raise ValueError(f"ent_coef must be in [0, {MAX_ENT_COEF:g}], got {self.ent_coef!r}")
         return text
 
     @property

@@ -62,6 +62,11 @@ from planner.perf.timing import (
 __all__ = ["PerfArgs", "run_perf"]
 
 
+MAX_REPEAT = 1_000
+"""Most timed runs per figure: the default 5 took 80 s on the 2-core build machine, so 1,000
+take about 4.5 hours there (``training`` trains the five models once, not per repeat)."""
+
+
 @dataclass(frozen=True)
 class PerfArgs:
     """Sizes of the harness (``quick`` shrinks them for a smoke test).
@@ -92,6 +97,7 @@ class PerfArgs:
         for name in ("scenarios", "single_calls", "synthetic_episodes", "highway_episodes",
                      "simulate_episodes", "vector_steps", "repeat"):  # fmt: skip
             require_int(name, getattr(self, name), minimum=1)
+        require_int("repeat", self.repeat, minimum=1, maximum=MAX_REPEAT)
         from planner.catalog import SHIPPED, available_pretrained
 
         names = available_pretrained()

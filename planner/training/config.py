@@ -11,6 +11,7 @@ from lc_env.families import FAMILIES
 from lc_env.validation import require_choice, require_float, require_int
 from planner.datasets import MAX_ROWS, Dataset, splits_from_source
 from planner.inference.heads import P_HEAD_KINDS
+from planner.training.limits import HUBER_DELTA_RANGE
 
 __all__ = ["TrainConfig", "DataSpec"]
 
@@ -123,7 +124,8 @@ class TrainConfig:
         require_int("batch_size", self.batch_size, minimum=1, maximum=MAX_BATCH_SIZE)
         for name in ("max_epochs", "patience", "lr_patience"):
             require_int(name, getattr(self, name), minimum=1, maximum=MAX_EPOCHS)
-        for name in ("lr_backbone", "lr_head", "grad_clip", "huber_delta"):
+        require_float("huber_delta", self.huber_delta, *HUBER_DELTA_RANGE)
+        for name in ("lr_backbone", "lr_head", "grad_clip"):
             require_float(name, getattr(self, name), 0.0, strict=True)
         for name in ("weight_decay", "min_lr"):
             require_float(name, getattr(self, name), 0.0)

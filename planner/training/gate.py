@@ -53,14 +53,20 @@ from typing import Any
 import numpy as np
 
 from lc_env.extras import requires
-from lc_env.validation import as_config, as_float_array, require_choice, require_int
+from lc_env.validation import as_config, as_float_array, require_choice, require_float, require_int
 from planner.inference.gate import (
     GATE_METHODS,
     SUPPORT_PROBABILITY,
     LogisticGate,
     gate_features,
 )
-from planner.training.limits import MAX_TAU_VALUES, MIN_GATE_RECORDS
+from planner.training.limits import (
+    GATE_C_RANGE,
+    MAX_DELTA,
+    MAX_TAU_VALUES,
+    MIN_GATE_RECORDS,
+    VARPI_RANGE,
+)
 
 with requires("train", "planner training"):
     from sklearn.linear_model import LogisticRegression
@@ -135,12 +141,9 @@ class GateConfig:
                 f"[{self.tau_min}, {self.tau_max}]; use a step of at least "
                 f"{1.05 * (self.tau_max - self.tau_min) / MAX_TAU_VALUES:.2g}"
             )
-        if self.varpi <= 0:
-            raise ValueError(f"varpi must be > 0, got {self.varpi!r}")
-        if self.delta < 0:
-            raise ValueError(f"delta must be >= 0 m, got {self.delta!r}")
-        if self.C <= 0:
-            raise ValueError(f"C must be > 0, got {self.C!r}")
+        require_float("varpi", self.varpi, *VARPI_RANGE)
+        require_float("delta", self.delta, 0.0, MAX_DELTA)  # m
+        require_float("C", self.C, *GATE_C_RANGE)
         if self.class_weight not in (None, "balanced"):
             raise ValueError(f"class_weight must be None or 'balanced', got {self.class_weight!r}")
         require_int("max_iter", self.max_iter, minimum=1)
