@@ -32,10 +32,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from lc_env.bounds import LENGTH, SPEED
+from lc_env.bounds import LANE_WIDTH, LENGTH, SPEED
 from lc_env.constants import SX_BOUNDS
 from lc_env.families import Family
 from lc_env.families import family as _family
+from lc_env.trajectory import MAX_SAMPLES
 from lc_env.validation import as_float_array, require_positive
 
 __all__ = [
@@ -216,6 +217,15 @@ def _conflict_flags(
     return overlaps & (v_lo < t_out) & (v_hi > t_in)
 
 
+def _signed_displacement(sy: object) -> float:
+    """``sy`` (m) as a float whose magnitude is in :data:`lc_env.bounds.LANE_WIDTH` (its sign is
+    the direction), else a ``ValueError`` naming it."""
+    sy_f = float(as_float_array("sy", sy))
+    if not LANE_WIDTH.contains(abs(sy_f)):
+        raise ValueError(f"|sy| must be in {LANE_WIDTH.text()} (signed), got {sy_f!r}")
+    return sy_f
+
+
 def candidate_feasibility(
     speed: float,
     others: SurroundingVehicles,
@@ -238,10 +248,8 @@ def candidate_feasibility(
     fam = _family(family)
     cfg = config or GapAcceptanceConfig()
     v = float(SPEED.check("speed", speed))
-    sy_f = float(as_float_array("sy", sy))
-    if sy_f == 0.0:
-        raise ValueError("sy must be non-zero")
-    cand = np.atleast_1d(require_positive("candidates", candidates))
+    sy_f = _signed_displacement(sy)
+    cand = np.atleast_1d(LENGTH.check("candidates", candidates))
     if len(others) == 0:
         return np.ones(cand.shape, dtype=bool)
     return ~np.any(_conflict_flags(cand, v, others, sy_f, cfg, fam), axis=1)
@@ -299,14 +307,17 @@ def clearance_along(
     cfg = config or GapAcceptanceConfig()
     v = float(SPEED.check("speed", speed))
     sx_f = float(LENGTH.check("sx", sx))
-    sy_f = float(as_float_array("sy", sy))
+    sy_f = _signed_displacement(sy)
+    dt_f = float(require_positive("dt", dt))
+    T = sx_f / v
+    if not (T + cfg.post_horizon) / dt_f < MAX_SAMPLES:  # (may overflow to inf: refused too)
+        raise ValueError(
+            f"dt={dt_f!r} s gives more than MAX_SAMPLES={MAX_SAMPLES} samples over the "
+            f"{T + cfg.post_horizon!r} s prediction; use a coarser step"
+        )
     if len(others) == 0:
         return float("inf"), float("inf")
-    T = sx_f / v
-    t = np.append(
-        np.arange(0.0, T + cfg.post_horizon, float(require_positive("dt", dt))),
-        T + cfg.post_horizon,
-    )
+    t = np.append(np.arange(0.0, T + cfg.post_horizon, dt_f), T + cfg.post_horizon)
     u = np.clip(v * t / sx_f, 0.0, 1.0)
     fam = _family(family)
     y_e = sy_f * u**2 * (3.0 - 2.0 * u) if fam.name == "cubic" else sy_f * fam.shape(u)

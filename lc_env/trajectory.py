@@ -40,9 +40,10 @@ from lc_env.bounds import ACCEL_LIMIT, LANE_WIDTH, LENGTH, SPEED
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.families import FAMILIES, Family
 from lc_env.families import family as _family
-from lc_env.validation import as_float_array, require_positive
+from lc_env.validation import as_float_array, require_int, require_positive
 
 __all__ = [
+    "MAX_SAMPLES",
     "DEFAULT_LANE_WIDTH",
     "FAMILIES",
     "peak_lateral_jerk",
@@ -63,6 +64,9 @@ __all__ = [
     "Trajectory",
     "sample_trajectory",
 ]
+
+MAX_SAMPLES = 10_000_000
+"""Most samples of :func:`sample_trajectory` (a trajectory holds 9 float64 arrays: 0.7 GB)."""
 
 SpeedProfile = Callable[[np.ndarray], np.ndarray]
 
@@ -386,8 +390,9 @@ def sample_trajectory(
         sx: longitudinal length S_x, m (> 0).
         speed: constant longitudinal speed V_s, m/s (> 0).
         sy: lateral displacement S_y, m (> 0); negative lane changes are obtained by negating y.
-        dt: time step, s. If given, samples are 0, dt, 2 dt, … and T is appended; overrides ``n``.
-        n: number of evenly spaced samples when ``dt`` is None (>= 2).
+        dt: time step, s. If given, samples are 0, dt, 2 dt, … and T is appended; overrides ``n``
+            (at most :data:`MAX_SAMPLES` samples).
+        n: number of evenly spaced samples when ``dt`` is None (2 to :data:`MAX_SAMPLES`).
         family: ``"cubic"`` or ``"quintic"``.
     """
     fam = _family(family)
@@ -397,12 +402,15 @@ def sample_trajectory(
     T = sx_f / v
     if dt is not None:
         dt_f = float(require_positive("dt", dt))
+        if not T / dt_f < MAX_SAMPLES:  # (T / dt may overflow to inf: refused too)
+            raise ValueError(
+                f"dt={dt_f!r} s gives more than MAX_SAMPLES={MAX_SAMPLES} samples over the "
+                f"{T!r} s lane change; use a coarser step"
+            )
         t = np.arange(0.0, T, dt_f)
         t = np.append(t, T) if t[-1] < T else t
     else:
-        if int(n) < 2:
-            raise ValueError(f"n must be >= 2, got {n!r}")
-        t = np.linspace(0.0, T, int(n))
+        t = np.linspace(0.0, T, require_int("n", n, minimum=2, maximum=MAX_SAMPLES))
     x = v * t
     return Trajectory(
         t=t,

@@ -231,8 +231,18 @@ def test_vehicle_validation_and_input_errors():
         SurroundingVehicles(np.array([np.nan]), np.zeros(1), np.zeros(1), np.ones(1), np.ones(1))
     with pytest.raises(ValueError, match="speed"):
         feasible_range(0.0, SurroundingVehicles.empty(), SY)
-    with pytest.raises(ValueError, match="sy must be non-zero"):
+    with pytest.raises(ValueError, match=r"\|sy\| must be in \[1, 10\] m \(signed\), got 0.0"):
         feasible_range(20.0, SurroundingVehicles.empty(), 0.0)
+    with pytest.raises(ValueError, match=r"\|sy\| must be in \[1, 10\] m \(signed\), got -1e\+308"):
+        feasible_range(20.0, SurroundingVehicles.empty(), -1e308)
+    assert feasible_range(20.0, SurroundingVehicles.empty(), -SY).sx_max > 0  # to the right
+
+
+def test_a_prediction_step_too_fine_is_refused():
+    from lc_env.gap_acceptance import clearance_along
+
+    with pytest.raises(ValueError, match="dt=1e-300 s gives more than MAX_SAMPLES"):
+        clearance_along(100.0, 20.0, SurroundingVehicles.empty(), SY, dt=1e-300)
 
 
 def test_runs_that_do_not_reach_min_sx_max_are_ignored(monkeypatch):

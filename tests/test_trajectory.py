@@ -110,3 +110,13 @@ def test_sample_trajectory_is_consistent():
 def test_bad_input_names_the_argument(call, name):
     with pytest.raises(ValueError, match=name):
         call()
+
+
+def test_sample_trajectory_refuses_more_samples_than_it_can_hold():
+    MAX_SAMPLES = tr.MAX_SAMPLES
+
+    with pytest.raises(ValueError, match="dt=1e-300 s gives more than MAX_SAMPLES"):
+        tr.sample_trajectory(100.0, 25.0, 3.5, dt=1e-300)
+    with pytest.raises(ValueError, match=r"n must be an integer in \[2, 10000000\]"):
+        tr.sample_trajectory(100.0, 25.0, 3.5, n=MAX_SAMPLES + 1)
+    assert len(tr.sample_trajectory(100.0, 25.0, 3.5, n=2).t) == 2
