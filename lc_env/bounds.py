@@ -24,7 +24,7 @@ import numpy as np
 
 from lc_env.validation import as_float_array
 
-__all__ = ["Bound", "SPEED", "LENGTH", "LANE_WIDTH", "ACCEL_LIMIT", "PHYSICAL"]
+__all__ = ["Bound", "SPEED", "LENGTH", "LANE_WIDTH", "ACCEL_LIMIT", "PHYSICAL", "MAX_SCENARIOS"]
 
 
 @dataclass(frozen=True)
@@ -116,3 +116,8 @@ PHYSICAL: dict[str, Bound] = {
     "a_lim": ACCEL_LIMIT,
 }
 """The physical bounds by the name the API's arguments use."""
+
+MAX_SCENARIOS = 10_000_000
+"""Most scenarios one call draws or runs at once (a synthetic batch, the vector environment's
+``num_envs``, the study's scenario sample): a few float64 arrays of this length are about
+0.4 GB, and more is refused rather than left to fail while allocating."""

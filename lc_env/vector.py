@@ -27,7 +27,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from lc_env.actions import ACTION_HIGH, ACTION_LOW
-from lc_env.bounds import LANE_WIDTH
+from lc_env.bounds import LANE_WIDTH, MAX_SCENARIOS
 from lc_env.constants import DEFAULT_LANE_WIDTH, SAFETY_CHECKS, SPEED_RANGE, SX_BOUNDS
 from lc_env.env import jsonable_spec
 from lc_env.families import CUBIC
@@ -112,7 +112,7 @@ class LaneChangeVectorEnv(gym.vector.VectorEnv):
         observation: str = "si",
         family: str = "cubic",
     ) -> None:
-        self.num_envs = require_int("num_envs", num_envs, minimum=1)
+        self.num_envs = require_int("num_envs", num_envs, minimum=1, maximum=MAX_SCENARIOS)
         if traffic == "highway":
             raise ValueError(
                 "the native vector env (vectorization_mode='vector_entry_point') runs "

@@ -57,3 +57,12 @@ def test_seeded_and_refusals():
         sample_synthetic_batch(5, lane_width=10.0, speed_range_kmh=(340, 360))
     with pytest.raises(ValueError, match=r"lane_width must be in \[1, 10\] m, got 10000.0"):
         sample_synthetic_batch(5, lane_width=1e4)
+
+
+def test_the_speed_band_and_the_count_stay_within_the_bounds():
+    X = sample_synthetic_batch(50, 0, speed_range_kmh=(3.6, 360.0))  # the whole SPEED bound
+    assert (X[:, 0] >= 1.0).all() and (X[:, 0] <= 100.0).all()
+    with pytest.raises(ValueError, match=r"speed_range_kmh must be .*3.6 <= low <= high <= 360"):
+        sample_synthetic_batch(5, speed_range_kmh=(1e300, 1e308))
+    with pytest.raises(ValueError, match=r"n must be an integer in \[1, 10000000\]"):
+        sample_synthetic_batch(10**9)

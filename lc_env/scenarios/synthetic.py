@@ -21,13 +21,14 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from lc_env.bounds import LANE_WIDTH
+from lc_env.bounds import LANE_WIDTH, MAX_SCENARIOS, SPEED
 from lc_env.constants import (
     DEFAULT_LANE_WIDTH,
     MPS_PER_KMH,
     SPEED_RANGE,
     SPEED_RANGE_KMH,
     SX_BOUNDS,
+    mps_to_kmh,
 )
 from lc_env.profiles import PROFILE_LIMITS
 from lc_env.scenarios.base import Scenario
@@ -93,12 +94,14 @@ def sample_synthetic_batch(
         lane_width: S_y, m (> 0).
         speed_range_kmh: (low, high) band of V_s, km/h, 0 < low <= high.
     """
-    n = require_int("n", n, minimum=1)
+    n = require_int("n", n, minimum=1, maximum=MAX_SCENARIOS)
     sy = float(LANE_WIDTH.check("lane_width", lane_width))
     band = as_float_array("speed_range_kmh", speed_range_kmh)
-    if band.shape != (2,) or not 0 < band[0] <= band[1]:
+    lowest, highest = mps_to_kmh(SPEED.minimum), mps_to_kmh(SPEED.maximum)
+    if band.shape != (2,) or not lowest <= band[0] <= band[1] <= highest:
         raise ValueError(
-            f"speed_range_kmh must be (low, high) km/h with 0 < low <= high, got {speed_range_kmh!r}"
+            f"speed_range_kmh must be (low, high) km/h with {lowest:g} <= low <= high <= "
+            f"{highest:g} (lc_env.bounds.SPEED), got {speed_range_kmh!r}"
         )
     lo_v, hi_v = float(band[0]), float(band[1])
     k = shortest_sx_per_speed(sy)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lc_env import bounds
 from lc_env.constants import DEFAULT_LANE_WIDTH, SX_BOUNDS, mps_to_kmh
 from lc_env.env import LaneChangeEnv
 from lc_env.validation import require_int
@@ -17,8 +18,8 @@ from planner.io import atomic_write_text
 
 __all__ = ["MAX_SCENARIOS", "ScenarioSample", "sample_scenarios", "summary_lines", "write_csv"]
 
-MAX_SCENARIOS = 10_000_000
-"""Most scenarios :func:`sample_scenarios` draws (about 0.4 GB of arrays; ~15,000 a second)."""
+MAX_SCENARIOS = bounds.MAX_SCENARIOS
+"""Most scenarios :func:`sample_scenarios` draws (:data:`lc_env.bounds.MAX_SCENARIOS`)."""
 
 
 @dataclass(frozen=True, eq=False)

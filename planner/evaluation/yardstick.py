@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from lc_env.actions import sx_from_predict
-from lc_env.bounds import LANE_WIDTH
+from lc_env.bounds import LANE_WIDTH, MAX_SCENARIOS
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.profiles import profile_limit
 from lc_env.scenarios.synthetic import synthetic_scenarios_for_seeds
@@ -59,7 +59,7 @@ def yardstick_scenarios(
         seed: seed of the first scenario; scenario i is ``env.reset(seed=seed + i)``.
         lane_width: S_y, m (the acceptance test of the synthetic source depends on it).
     """
-    n = require_int("n", n, minimum=1)
+    n = require_int("n", n, minimum=1, maximum=MAX_SCENARIOS)
     seed = require_int("seed", seed, minimum=0)
     LANE_WIDTH.check("lane_width", lane_width)
     return synthetic_scenarios_for_seeds(range(seed, seed + n), lane_width)
