@@ -24,7 +24,16 @@ import numpy as np
 
 from lc_env.validation import as_float_array
 
-__all__ = ["Bound", "SPEED", "LENGTH", "LANE_WIDTH", "ACCEL_LIMIT", "PHYSICAL", "MAX_SCENARIOS"]
+__all__ = [
+    "Bound",
+    "SPEED",
+    "LENGTH",
+    "LANE_WIDTH",
+    "ACCEL_LIMIT",
+    "PHYSICAL",
+    "MAX_SCENARIOS",
+    "check_scenario_one",
+]
 
 
 @dataclass(frozen=True)
@@ -77,7 +86,10 @@ class Bound:
         fast paths); returns it as a float."""
         if type(value) is float and self.minimum <= value <= self.maximum:
             return value
-        return float(self.check(name, value))  # anything else: converted, or the error worded
+        arr = self.check(name, value)  # anything else: converted, or the error worded
+        if arr.ndim != 0:
+            raise ValueError(f"{name} must be a single number, got shape {arr.shape}")
+        return float(arr)
 
 
 SPEED = Bound(
@@ -121,3 +133,17 @@ MAX_SCENARIOS = 10_000_000
 """Most scenarios one call draws or runs at once (a synthetic batch, the vector environment's
 ``num_envs``, the study's scenario sample): a few float64 arrays of this length are about
 0.4 GB, and more is refused rather than left to fail while allocating."""
+
+
+def check_scenario_one(
+    speed: float, sx_min: float, sx_max: float, a_lim: float, sy: float, sy_name: str = "sy"
+) -> tuple[float, float, float, float, float]:
+    """The five numbers of one scenario as floats, each in its bound and ``sx_min < sx_max``,
+    else a ``ValueError`` naming the argument (``sy`` as ``sy_name``); the scalar fast paths:
+    no numpy array for valid Python floats."""
+    v = SPEED.check_float("speed", speed)
+    lo = LENGTH.check_float("sx_min", sx_min)
+    hi = LENGTH.check_float("sx_max", sx_max)
+    if not lo < hi:
+        raise ValueError(f"sx_min must be < sx_max, got sx_min={lo!r}, sx_max={hi!r}")
+    return v, lo, hi, ACCEL_LIMIT.check_float("a_lim", a_lim), LANE_WIDTH.check_float(sy_name, sy)

@@ -25,7 +25,7 @@ from typing import overload
 
 import numpy as np
 
-from lc_env.bounds import ACCEL_LIMIT, LANE_WIDTH, LENGTH, SPEED
+from lc_env.bounds import ACCEL_LIMIT, LANE_WIDTH, LENGTH, SPEED, check_scenario_one
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.families import Family
 from lc_env.trajectory import sx_for_peak_accel
@@ -129,14 +129,15 @@ def optimal_sx_one(
 ) -> tuple[float, bool]:
     """:func:`optimal_sx_with_feasibility` for one scenario, in plain Python floats.
 
-    The environment's fast path: inputs are trusted to be valid finite floats (the caller has
-    validated them, and passes a :class:`Family`, or None for the cubic), so nothing here
-    allocates numpy arrays. Same operations in the same order
-    as the vectorised form, hence the same bits (IEEE sqrt is correctly rounded in both).
+    The environment's fast path: the inputs are checked on plain floats
+    (:func:`lc_env.bounds.check_scenario_one`), so a valid call allocates no numpy array;
+    ``family`` is a :class:`Family`, or None for the cubic. Same operations in the same order as
+    the vectorised form, hence the same bits (IEEE sqrt is correctly rounded in both).
 
     Returns:
         ``(sx_star m, limit_reachable)``.
     """
+    speed, sx_min, sx_max, a_lim, sy = check_scenario_one(speed, sx_min, sx_max, a_lim, sy)
     c = 6.0 if family is None else family.peak_accel
     unconstrained = speed * math.sqrt(c * sy / a_lim)
     return min(max(unconstrained, sx_min), sx_max), unconstrained <= sx_max * (1.0 + LIMIT_RTOL)

@@ -6,11 +6,11 @@ The three named profiles follow the paper (after Ksander et al. [17]): ``baselin
 
 from __future__ import annotations
 
-import math
 from types import MappingProxyType
 
 import numpy as np
 
+from lc_env.bounds import ACCEL_LIMIT
 from lc_env.constants import G
 
 __all__ = ["G", "PROFILE_LIMITS_G", "PROFILE_LIMITS", "PROFILES", "profile_limit"]
@@ -26,12 +26,14 @@ PROFILES = tuple(PROFILE_LIMITS)
 
 
 def profile_limit(profile: str | float) -> float:
-    """Lateral-acceleration limit in m/s² of a profile name, or a custom positive limit.
+    """Lateral-acceleration limit in m/s² of a profile name, or a custom limit in
+    :data:`lc_env.bounds.ACCEL_LIMIT`.
 
     Raises ``ValueError`` for an unknown name (listing the valid ones) or a limit that is not
-    a finite positive number. A bool is refused too: ``True`` would otherwise pass as 1.0 m/s².
+    a finite number in the bound. A bool is refused too: ``True`` would otherwise pass as
+    1.0 m/s².
     """
-    expected = f"profile must be one of {', '.join(PROFILES)} or a positive limit in m/s²"
+    expected = f"profile must be one of {', '.join(PROFILES)} or a limit in {ACCEL_LIMIT.text()}"
     if isinstance(profile, (bool, np.bool_)) or getattr(profile, "dtype", None) == np.bool_:
         raise ValueError(f"{expected}, got the bool {profile!r}")
     if isinstance(profile, str):
@@ -42,6 +44,6 @@ def profile_limit(profile: str | float) -> float:
         a_lim = float(profile)
     except (TypeError, ValueError):
         raise ValueError(f"{expected}, got {profile!r}") from None
-    if not math.isfinite(a_lim) or a_lim <= 0:
-        raise ValueError(f"a_lim must be a finite limit > 0 m/s², got {profile!r}")
+    if not ACCEL_LIMIT.contains(a_lim):  # (False for NaN and ±inf)
+        raise ValueError(f"{expected}, got {profile!r}")
     return a_lim

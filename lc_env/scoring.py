@@ -59,7 +59,7 @@ from typing import Any
 
 import numpy as np
 
-from lc_env.bounds import ACCEL_LIMIT, LANE_WIDTH, LENGTH, SPEED
+from lc_env.bounds import ACCEL_LIMIT, LANE_WIDTH, LENGTH, SPEED, check_scenario_one
 from lc_env.constants import DEFAULT_LANE_WIDTH, G
 from lc_env.families import CUBIC, Family
 from lc_env.families import family as _family
@@ -68,7 +68,7 @@ from lc_env.trajectory import (
     duration,
     peak_lateral_accel,
 )
-from lc_env.validation import as_float_array, require_ordered_range
+from lc_env.validation import as_config, as_float_array, require_ordered_range
 
 __all__ = [
     "COMFORT_LABELS",
@@ -268,12 +268,12 @@ def reward(
     All arguments broadcast; ``collision`` is a bool array. See the module notes for the formula.
     """
     fam = _family(family)
-    cfg = config or RewardConfig()
+    cfg = as_config("config", config, RewardConfig)
     sx_a = LENGTH.check("sx", sx)
     v = SPEED.check("speed", speed)
     a = ACCEL_LIMIT.check("a_lim", a_lim)
     sy = LANE_WIDTH.check("lane_width", lane_width)
-    col = np.asarray(collision, dtype=bool)
+    col = _collision(collision)
     T = duration(sx_a, v, sy)
     peak = peak_lateral_accel(sx_a, v, sy, family=fam)
     return _reward(T, peak, reference_duration(a, sy, family=fam), a, col, cfg)
@@ -305,14 +305,14 @@ def score(
         :class:`Scores` with arrays of the broadcast shape.
     """
     fam = _family(family)
-    cfg = config or RewardConfig()
+    cfg = as_config("config", config, RewardConfig)
     sx_a = LENGTH.check("sx", sx)
     v = SPEED.check("speed", speed)
     lo, hi = require_ordered_range("sx_min", sx_min, "sx_max", sx_max)
     lo, hi = LENGTH.check("sx_min", lo), LENGTH.check("sx_max", hi)
     a = ACCEL_LIMIT.check("a_lim", a_lim)
     sy = LANE_WIDTH.check("lane_width", lane_width)
-    col = np.asarray(collision, dtype=bool)
+    col = _collision(collision)
     shape = np.broadcast_shapes(
         sx_a.shape, v.shape, lo.shape, hi.shape, a.shape, sy.shape, col.shape
     )
@@ -321,6 +321,15 @@ def score(
     sx_star, reachable = optimal_sx_with_feasibility(v, lo, hi, a, sy, family=fam)
     sx_a = np.array(sx_a, dtype=np.float64)
     return Scores(**_figures(sx_a, v, lo, a, sy, np.array(col), sx_star, reachable, cfg, fam))
+
+
+def _collision(collision: object) -> np.ndarray:
+    """``collision`` as a bool array, from bools only (a string or a number is refused rather
+    than read as true)."""
+    col = np.asarray(collision)
+    if col.dtype.kind != "b":
+        raise ValueError(f"collision must be a bool or bool array, got {collision!r}")
+    return col
 
 
 def score_one(
@@ -338,19 +347,18 @@ def score_one(
 
     The formulas of :func:`score` (one definition, :func:`_figures`), with the same checks
     (:mod:`lc_env.bounds`, ``sx_min < sx_max``) done on plain floats, so that a valid call
-    allocates no numpy array; ``family`` is a :class:`Family`, or None for the cubic.
+    allocates no numpy array; ``family`` is a :class:`Family` or its name, or None for the
+    cubic.
     """
     sx = LENGTH.check_float("sx", sx)
-    speed = SPEED.check_float("speed", speed)
-    sx_min = LENGTH.check_float("sx_min", sx_min)
-    sx_max = LENGTH.check_float("sx_max", sx_max)
-    if not sx_min < sx_max:
-        raise ValueError(f"sx_min must be < sx_max, got sx_min={sx_min!r}, sx_max={sx_max!r}")
-    a_lim = ACCEL_LIMIT.check_float("a_lim", a_lim)
-    lane_width = LANE_WIDTH.check_float("lane_width", lane_width)
-    fam = CUBIC if family is None else family
-    sx_star, reachable = optimal_sx_one(speed, sx_min, sx_max, a_lim, lane_width, family)
-    cfg = config or _DEFAULT_CONFIG
+    speed, sx_min, sx_max, a_lim, lane_width = check_scenario_one(
+        speed, sx_min, sx_max, a_lim, lane_width, "lane_width"
+    )
+    fam = CUBIC if family is None else _family(family)
+    sx_star, reachable = optimal_sx_one(speed, sx_min, sx_max, a_lim, lane_width, fam)
+    cfg = _DEFAULT_CONFIG if config is None else as_config("config", config, RewardConfig)
+    if not isinstance(collision, (bool, np.bool_)):
+        raise ValueError(f"collision must be a bool, got {collision!r}")
     col = bool(collision)
     return _figures(sx, speed, sx_min, a_lim, lane_width, col, sx_star, reachable, cfg, fam)
 

@@ -53,19 +53,61 @@ def as_real_array(name: str, value: object) -> np.ndarray:
                 "fill or drop them first"
             )
         value = value.data
+    if not isinstance(value, (np.ndarray, np.generic, float, int)):
+        _refuse_odd_elements(name, value)  # a list holding True, a masked value, a string...
     try:  # numpy's reading of the value's type, without converting yet
-        dtype = value.dtype if isinstance(value, np.ndarray) else np.asarray(value).dtype
+        dtype = (
+            value.dtype if isinstance(value, (np.ndarray, np.generic)) else np.asarray(value).dtype
+        )
     except (TypeError, ValueError, OverflowError):
-        raise ValueError(f"{name} must be numeric, got {value!r}") from None
-    if dtype.kind not in "fiu":
-        what = "a number too large for a float" if dtype.kind == "O" else f"dtype {dtype}"
+        raise ValueError(f"{name} must be numeric, got {_short(value)}") from None
+    if isinstance(value, bool) or dtype.kind not in "fiu":
+        what = _element_types(value) if dtype.kind == "O" else f"dtype {dtype}"
         raise ValueError(
             f"{name} must hold real numbers (a float or integer dtype), got {what}: {_short(value)}"
         )
     try:
-        return np.asarray(value, dtype=np.float64)
+        with np.errstate(over="raise"):  # a long double beyond float64's range
+            return np.asarray(value, dtype=np.float64)
+    except FloatingPointError:
+        raise ValueError(f"{name} holds values beyond float64's range: {_short(value)}") from None
     except (TypeError, ValueError, OverflowError):
         raise ValueError(f"{name} must be numeric, got {_short(value)}") from None
+
+
+_REAL_TYPES = (float, int, np.floating, np.integer)
+
+
+def _refuse_odd_elements(name: str, value: object) -> None:
+    """Refuse a (nested) sequence holding anything but real numbers: numpy would read ``True``
+    as 1.0 and a masked value as its hidden one, with no trace left in the dtype."""
+    if isinstance(value, (list, tuple)) and any(
+        isinstance(row, np.ma.MaskedArray) and np.ma.is_masked(row) for row in value
+    ):
+        raise ValueError(f"{name} must not have masked entries (their hidden values would be used)")
+    try:
+        flat = np.asarray(value, dtype=object).ravel()
+    except (TypeError, ValueError):
+        return  # ragged or odd: numpy's own reading words the error
+    odd = {t for t in set(map(type, flat)) if t is bool or not issubclass(t, _REAL_TYPES)}
+    if odd:
+        names = ", ".join(sorted(t.__name__ for t in odd))
+        raise ValueError(
+            f"{name} must hold real numbers, got elements of type {names}: {_short(value)}"
+        )
+
+
+def _element_types(value: object) -> str:
+    """The types in an object array, for the message (``"elements of type Fraction"``)."""
+    try:
+        types = {type(x).__name__ for x in np.asarray(value, dtype=object).ravel()}
+    except (TypeError, ValueError):
+        types = set()
+    if not types:
+        return "dtype object"
+    if types == {"int"}:
+        return "an integer too large for a float"
+    return f"elements of type {', '.join(sorted(types))}"
 
 
 def _short(value: object) -> str:

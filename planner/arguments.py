@@ -130,7 +130,25 @@ def _add_flag(target: argparse._ActionsContainer, f: dataclasses.Field, tp: Any)
     shown = meta.get("show_default", True) and f.default is not None
     if shown and "(default" not in text:
         text = f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
-    target.add_argument(_flag(f), help=text, **kw)
+    target.add_argument(_flag(f), help=text, action=_StoreOnce, **kw)
+
+
+class _StoreOnce(argparse._StoreAction):
+    """argparse's ``store``, refusing a flag given twice: argparse keeps the last value, so
+    ``--data a.csv --data b.csv`` would read b.csv alone without a word."""
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: Any,
+        option_string: str | None = None,
+    ) -> None:
+        seen = namespace.__dict__.setdefault("_flags_given", set())
+        if self.dest in seen:
+            parser.error(f"{option_string} given twice; give it once (with all its values)")
+        seen.add(self.dest)
+        super().__call__(parser, namespace, values, option_string)
 
 
 def add_arguments(parser: argparse.ArgumentParser, cls: type) -> None:

@@ -21,9 +21,10 @@ import math
 
 import numpy as np
 
+from lc_env.bounds import ACCEL_LIMIT, LANE_WIDTH, LENGTH, SPEED
 from lc_env.optimum import LIMIT_RTOL, optimal_sx, optimal_sx_with_feasibility, scenario_arrays
 from lc_env.trajectory import DEFAULT_LANE_WIDTH
-from lc_env.validation import require_int, require_positive
+from lc_env.validation import require_float, require_int
 
 __all__ = ["optimal_sx", "optimal_sx_with_feasibility", "exhaustive_search", "MAX_CANDIDATES"]
 
@@ -43,20 +44,28 @@ def _scalar_case(values: tuple) -> tuple[float, float, float, float, float] | No
     :func:`scenario_arrays`, else None (the array path then checks and words any error)."""
     out = []
     for x in values:
-        if (
-            type(x) is not float
-            and type(x) is not int
-            and not (isinstance(x, np.generic) and x.ndim == 0)
-        ):
+        # Python floats and ints (not bool) and numpy's real scalars only: anything else (a
+        # string, a bool, a complex) is for the array path to refuse by name.
+        if type(x) is not float and type(x) is not int and type(x) not in _REAL_NUMPY:
             return None
-        f = float(x)
-        if not math.isfinite(f):
-            return None
-        out.append(f)
+        if type(x) is int and not -(2**53) <= x <= 2**53:
+            return None  # (an int beyond float: the array path words the error)
+        out.append(float(x))
     v, lo, hi, a, s = out
-    if v > 0 and 0 < lo < hi and a > 0 and s > 0:
+    if (
+        SPEED.minimum <= v <= SPEED.maximum
+        and LENGTH.minimum <= lo < hi <= LENGTH.maximum
+        and ACCEL_LIMIT.minimum <= a <= ACCEL_LIMIT.maximum
+        and LANE_WIDTH.minimum <= s <= LANE_WIDTH.maximum
+    ):
         return v, lo, hi, a, s
     return None
+
+
+_REAL_NUMPY = frozenset(
+    {np.float64, np.float32, np.float16, np.int8, np.int16, np.int32, np.int64}
+    | {np.uint8, np.uint16, np.uint32, np.uint64}
+)
 
 
 def exhaustive_search(
@@ -100,10 +109,10 @@ def exhaustive_search(
             scenario (naming ``sx_min``, ``sx_max`` and ``resolution``).
     """
     # Plain-float checks for the common case keep a single search free of array overhead.
-    if type(resolution) is float and 0.0 < resolution < math.inf:
+    if type(resolution) is float and 0.0 < resolution <= LENGTH.maximum:
         res = resolution
-    else:
-        res = float(require_positive("resolution", resolution))
+    else:  # (a step longer than the longest lane change would overflow the grid's products)
+        res = float(require_float("resolution", resolution, 0.0, LENGTH.maximum, strict=True))
     if type(chunk_size) is int and chunk_size >= 1:
         chunk = chunk_size
     else:

@@ -91,5 +91,7 @@ def test_bad_input(kwargs, name):
 def test_unknown_profile_lists_valid_ones():
     with pytest.raises(ValueError, match="baseline, comfort, mobility"):
         profile_limit("sporty")
-    with pytest.raises(ValueError, match="a_lim"):
+    with pytest.raises(ValueError, match=r"or a limit in \[0.01, 100\] m/s², got -1.0"):
         profile_limit(-1.0)
+    with pytest.raises(ValueError, match=r"or a limit in \[0.01, 100\] m/s², got 1e\+300"):
+        profile_limit(1e300)

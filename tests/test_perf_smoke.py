@@ -36,7 +36,8 @@ def test_perf_bad_repeat(capsys, tmp_path):
      (["--model", "no-such-planner"], "model must be a shipped or registered planner")],
 )  # fmt: skip
 def test_perf_refuses_what_it_cannot_measure_in_one_line(capsys, tmp_path, argv, needle):
-    full = ["perf", "--quick", "--json", str(tmp_path / "p.json"), *argv]
+    json = [] if "--json" in argv else ["--json", str(tmp_path / "p.json")]  # a flag goes once
+    full = ["perf", "--quick", *json, *argv]
     assert main(full) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]

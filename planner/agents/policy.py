@@ -30,6 +30,7 @@ from lc_env.observation import is_scaled, observation_to_si, scale_observation
 from lc_env.validation import require_choice
 from planner.agents.config import ALGORITHMS
 from planner.inference import validate_inputs
+from planner.inference.inputs import validated_scenario
 
 with requires("agents", "an SB3 agent"):
     import stable_baselines3 as sb3
@@ -110,11 +111,13 @@ def _lane_change_policy(base: type[_Algorithm]) -> type[_Algorithm]:
 
     def plan_batch(self: Any, X: Any) -> np.ndarray:
         """S_x (m), shape (N,), for X of shape (N, 3) [speed m/s, sx_min m, sx_max m]."""
-        return sx_from_predict(self, validate_inputs(X))
+        X = validate_inputs(X)
+        return sx_from_predict(self, X) if len(X) else np.empty(0)
 
     def plan(self: Any, speed: float, sx_min: float, sx_max: float) -> float:
         """S_x (m) for one scenario: speed m/s, feasible range [sx_min, sx_max] m."""
-        return float(self.plan_batch(np.array([[speed, sx_min, sx_max]], dtype=np.float64))[0])
+        row = validated_scenario(speed, sx_min, sx_max)  # named errors, as the planners give
+        return float(self.plan_batch(np.array([row], dtype=np.float64))[0])
 
     def name(self: Any) -> str:
         return str(getattr(self, "lc_name", None) or type(self).__name__)

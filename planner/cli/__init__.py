@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 import typing
 from collections.abc import Sequence
+from typing import Any
 
 # Order is the order shown by --help.
 COMMAND_MODULES = (
@@ -32,13 +34,28 @@ COMMAND_MODULES = (
 )
 
 
+_NEGATIVE_NUMBER = re.compile(
+    r"^-(\d+\.?\d*|\.\d+)(e[+-]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE
+)
+"""What argparse reads as a negative number, not a flag (its own pattern has no exponent)."""
+
+
 class CommandError(Exception):
     """A failure to report to the user in one line (exit status 2)."""
 
 
 class OneLineParser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose parse errors are one line and exit status 2: argparse's own
-    prints the whole usage block first. Subcommand parsers are made of the same class."""
+    prints the whole usage block first. Subcommand parsers are made of the same class.
+
+    Also: no abbreviated flags (``--speed 50`` is not ``--speed-kmh 50``: a user meaning m/s
+    would get km/h without a word), and a value such as ``-1e5`` or ``-inf`` after a flag is a
+    value, as ``-5`` is (argparse took it for an unknown flag)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str) -> typing.NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -57,7 +74,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # told by the subcommand's parser, whose --help lists its flags
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        sub.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     from lc_env.extras import MissingExtra
     from planner.io.atomic import claims_released
 

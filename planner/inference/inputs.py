@@ -14,7 +14,7 @@ import numpy as np
 from lc_env.bounds import LENGTH, SPEED
 from lc_env.validation import as_float_array, as_real_array, require_ordered_range
 
-__all__ = ["validate_inputs", "validated_columns"]
+__all__ = ["validate_inputs", "validated_columns", "validated_scenario"]
 
 
 def validate_inputs(X: Any) -> np.ndarray:
@@ -56,7 +56,8 @@ def validated_columns(X: Any) -> np.ndarray:
     The common, valid case is checked on the rows in a few passes (min and max of each row: a
     NaN or ±inf fails them); anything else goes to :func:`validate_inputs`, which words the
     error (or accepts)."""
-    arr = X if type(X) is np.ndarray and X.dtype.kind == "f" else None  # not a masked array
+    # float64, float32 or float16 only (not a masked array, not a long double that may overflow)
+    arr = X if type(X) is np.ndarray and X.dtype.kind == "f" and X.dtype.itemsize <= 8 else None
     if arr is not None and arr.ndim == 2 and arr.shape[1] == 3 and arr.shape[0] > 0:
         XT = np.ascontiguousarray(arr.T, dtype=np.float64)
         low, high = XT.min(axis=1), XT.max(axis=1)  # a NaN makes both NaN, failing the test
@@ -69,3 +70,25 @@ def validated_columns(X: Any) -> np.ndarray:
         ):
             return XT
     return np.ascontiguousarray(validate_inputs(X).T)
+
+
+def validated_scenario(speed: Any, sx_min: Any, sx_max: Any) -> tuple[float, float, float]:
+    """One scenario's [V_s m/s, S_x,min m, S_x,max m] as floats, for ``plan``: each a single
+    real number (:func:`lc_env.validation.as_real_array`: no bool, string, complex or masked
+    value) in its bound (:mod:`lc_env.bounds`), and sx_min < sx_max; else a ``ValueError``
+    naming the argument. An int too large for a float is named by its digit count."""
+    row = []
+    for name, value, bound in (("speed", speed, SPEED), ("sx_min", sx_min, LENGTH),
+                               ("sx_max", sx_max, LENGTH)):  # fmt: skip
+        if np.ndim(value) != 0:
+            raise ValueError(
+                f"{name} must be a single number, got shape {np.shape(value)}; "
+                "use plan_batch for many scenarios"
+            )
+        if type(value) is int and not bound.minimum <= value <= bound.maximum:
+            digits = str(abs(value))
+            shown = value if len(digits) <= 20 else f"an integer of {len(digits)} digits"
+            raise ValueError(f"{name} must be in {bound.text()}, got {shown}")
+        row.append(float(bound.check(name, as_real_array(name, value))))
+    require_ordered_range("sx_min", row[1], "sx_max", row[2])
+    return row[0], row[1], row[2]

@@ -42,15 +42,12 @@ from planner.inference.artifact import (
 from planner.inference.compiled import CompiledNetwork, compile_planner
 from planner.inference.gate import LogisticGate, chooses_p, logit_threshold
 from planner.inference.heads import P_HEAD_KINDS, SpeedLaw
-from planner.inference.inputs import validate_inputs, validated_columns
+from planner.inference.inputs import validate_inputs, validated_columns, validated_scenario
 from planner.inference.scaling import RobustScaler, YeoJohnson
 from planner.io import json_number, reading_artifact
 
 __all__ = ["GatedPlanner", "SingleHeadPlanner", "PlanDetails", "validate_inputs", "load_planner"]
 
-
-_BOUNDS = {"speed": SPEED, "sx_min": LENGTH, "sx_max": LENGTH}
-"""The bound of each argument of ``plan`` (:mod:`lc_env.bounds`)."""
 
 _REAL_SCALARS = frozenset({float, int, np.float64, np.float32, np.float16, np.int64, np.int32})
 """The scalar types ``plan``'s fast path takes as they are (anything else is checked by name)."""
@@ -229,41 +226,26 @@ class _PlannerBase:
 
     def plan(self, speed: float, sx_min: float, sx_max: float) -> float:
         """S_x (m) for one scenario: speed m/s, feasible range [sx_min, sx_max] m."""
-        try:
-            v, lo, hi = float(speed), float(sx_min), float(sx_max)
-        except (TypeError, ValueError, OverflowError):
-            v = lo = hi = math.nan  # not a number (or an int beyond float): words the error below
-        # Scalar fast path for the common, valid case; anything else goes through the named checks.
+        # Scalar fast path for the common, valid case; anything else goes through the named
+        # checks (planner.inference.inputs.validated_scenario) and the batch path.
         if (
-            np.ndim(speed) == 0
-            and np.ndim(sx_min) == 0
-            and np.ndim(sx_max) == 0
-            and SPEED.contains(v)
-            and LENGTH.minimum <= lo < hi <= LENGTH.maximum
-            and all(type(x) in _REAL_SCALARS for x in (speed, sx_min, sx_max))
+            type(speed) in _REAL_SCALARS
+            and type(sx_min) in _REAL_SCALARS
+            and type(sx_max) in _REAL_SCALARS
         ):
             try:
-                sx = self._net.plan_one(v, lo, hi)
-            except OverflowError:  # absurdly large inputs: the reference path clamps instead
-                sx = math.nan
-            if math.isfinite(sx):
-                return sx
-            return float(self._reference_details(np.array([[v, lo, hi]])).sx[0])
-        row = []
-        for name, value in (("speed", speed), ("sx_min", sx_min), ("sx_max", sx_max)):
-            if np.ndim(value) != 0:
-                raise ValueError(
-                    f"{name} must be a single number, got shape {np.shape(value)}; "
-                    "use plan_batch for many scenarios"
-                )
-            if isinstance(value, int) and not isinstance(value, bool):  # exact, maybe beyond float
-                if not _BOUNDS[name].minimum <= value <= _BOUNDS[name].maximum:
-                    digits = str(value)
-                    shown = digits if len(digits) <= 20 else f"an integer of {len(digits)} digits"
-                    raise ValueError(f"{name} must be in {_BOUNDS[name].text()}, got {shown}")
-            elif isinstance(value, bool | np.bool_) or np.asarray(value).dtype.kind not in "fiu":
-                raise ValueError(f"{name} must be a real number, got {value!r}")
-            row.append(float(value))
+                v, lo, hi = float(speed), float(sx_min), float(sx_max)
+            except OverflowError:  # an int beyond float: the named checks word it
+                v = lo = hi = math.nan
+            if SPEED.contains(v) and LENGTH.minimum <= lo < hi <= LENGTH.maximum:
+                try:
+                    sx = self._net.plan_one(v, lo, hi)
+                except OverflowError:  # a head's output beyond float: the reference path clamps
+                    sx = math.nan
+                if math.isfinite(sx):
+                    return float(sx)
+                return float(self._reference_details(np.array([[v, lo, hi]])).sx[0])
+        row = validated_scenario(speed, sx_min, sx_max)
         return float(self.plan_batch(np.array([row], dtype=np.float64))[0])
 
     def head_used(self, X: Any) -> np.ndarray:
