@@ -103,7 +103,9 @@ class FlagRange:
             raise ValueError(f"{flag} must be a number in {self.text()}, got {value!r}")
         if not self.minimum <= value <= self.maximum:  # (False for NaN)
             kind = "an integer" if self.integer else "a number"
-            raise ValueError(f"{flag} must be {kind} in {self.text()}, got {value!r}")
+            digits = len(str(abs(value))) if isinstance(value, int) else 0
+            shown = f"an integer of {digits} digits" if digits > 20 else repr(value)
+            raise ValueError(f"{flag} must be {kind} in {self.text()}, got {shown}")
 
 
 def _number(x: float) -> str:

@@ -191,3 +191,125 @@ def test_every_corner_of_the_bounds_gives_finite_scores_without_a_warning():
                             sy,
                             s,
                         )
+
+
+# -- what a hostile-user pass found ---------------------------------------------------------
+
+ODD_SCALARS = [
+    "25", True, np.True_, np.complex128(25), None, 10**400, np.ma.masked, float("inf"),
+    np.longdouble("1e4000"),  # (x86-64: 80-bit; beyond float64 it must not warn)
+    np.datetime64(25, "s"), np.timedelta64(25, "s"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("name", [*SHIPPED_PLANNERS, "sb3-comfort"])
+def test_plan_refuses_what_is_not_one_real_number_by_name_without_a_warning(name):
+    p = _planner(name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for odd in ODD_SCALARS:
+            with pytest.raises(ValueError, match="speed"):
+                p.plan(odd, 50.0, 200.0)
+        with pytest.raises(ValueError, match="speed must be a single number"):
+            p.plan(np.array([25.0]), 50.0, 200.0)
+        assert type(p.plan(np.float16(25), 50, 200)) is float
+        assert p.plan_batch(np.empty((0, 3))).shape == (0,)
+
+
+@pytest.mark.parametrize(
+    "X",
+    [[[True, 50, 200]], [np.ma.masked_array([25.0, 50, 200], mask=[1, 0, 0])],
+     [[np.ma.masked, 50, 200]], [["25", 50, 200]]],
+    ids=["bool in a list", "masked row in a list", "masked value in a list", "str in a list"],
+)  # fmt: skip
+def test_plan_batch_refuses_odd_elements_inside_lists(X):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ValueError, match="X must"):
+            _planner("planner-pcomf").plan_batch(X)
+
+
+def test_the_oracle_search_checks_the_bounds_on_its_scalar_path_too():
+    from planner.oracle import exhaustive_search
+
+    for args, needle in (
+        ((1000.0, 5.0, 10.0, 1.0, 3.5), r"speed must be in \[1, 100\] m/s"),
+        ((20.0, 5.0, 20000.0, 1.0, 3.5), r"sx_max must be in \[1, 10000\] m"),
+        ((20.0, 5.0, 20.0, 1e6, 3.5), r"a_lim must be in \[0.01, 100\]"),
+        ((20.0, 5.0, 20.0, 1.0, 50.0), r"sy must be in \[1, 10\] m"),
+        ((np.True_, 5.0, 20.0, 1.0, 3.5), "speed must hold real numbers"),
+        ((np.str_("25"), 5.0, 20.0, 1.0, 3.5), "speed must hold real numbers"),
+        ((10**400, 5.0, 20.0, 1.0, 3.5), "speed must hold real numbers"),
+    ):
+        with pytest.raises(ValueError, match=needle):
+            exhaustive_search(*args)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ValueError, match="resolution"):
+            exhaustive_search(np.array([20.0]), 5.0, 20.0, 1.0, 3.5, resolution=1e300)
+
+
+def test_optimal_sx_one_and_score_one_check_what_they_are_given():
+    from lc_env.optimum import optimal_sx_one
+
+    with pytest.raises(ValueError, match=r"speed must be in \[1, 100\]"):
+        optimal_sx_one(1000.0, 50.0, 200.0, 1.0)
+    with pytest.raises(ValueError, match="a_lim"):
+        optimal_sx_one(25.0, 50.0, 200.0, 0.0)
+    with pytest.raises(ValueError, match="collision must be a bool"):
+        score_one(100.0, 25.0, 50.0, 200.0, 1.0, collision="no")
+    with pytest.raises(ValueError, match="speed must be a single number"):
+        score_one(100.0, [25.0], 50.0, 200.0, 1.0)
+    assert score_one(100.0, 25.0, 50.0, 200.0, 1.0, family="quintic")["duration"] == 4.0
+
+
+@pytest.mark.parametrize("profile", [1e300, 1e-9, 1000.0])
+def test_a_custom_limit_outside_its_bound_is_refused_when_the_env_is_made(profile):
+    import gymnasium as gym
+
+    import lc_env  # noqa: F401  (registers LaneChange-v0)
+
+    with pytest.raises(ValueError, match=r"profile must be .* or a limit in \[0.01, 100\]"):
+        make_vector_env(2, profile=profile)
+    with pytest.raises(ValueError, match=r"profile must be .* or a limit in \[0.01, 100\]"):
+        gym.make("LaneChange-v0", profile=profile)
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["plan", "--speed", "50"], "lc-planner plan: error: unrecognized arguments: --speed 50"),
+        (["plan", "--speed-kmh", "50", "--speed-kmh", "60"], "--speed-kmh given twice"),
+        (["personalize", "--data", "a.csv", "--data", "b.csv", "--out", "o"], "--data given twice"),
+    ],
+)
+def test_abbreviated_and_repeated_flags_are_refused(argv, needle, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+
+
+def test_a_negative_value_with_an_exponent_is_a_value_not_a_flag(capsys):
+    assert main(["plan", "--sx-min", "-1e5"]) == 2
+    assert "--sx-min must be a number in [1, 10000] m, got -100000.0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "changes, needle",
+    [({"algo": "sac", "ent_coef": "auto_0"}, "needs a value in"),
+     ({"algo": "sac", "ent_coef": "auto_1_0"}, "ent_coef must be 'auto'"),
+     ({"algo": "ppo", "batch_size": 1, "n_steps": 8}, "PPO needs batch_size >= 2")],
+)  # fmt: skip
+def test_agent_settings_sb3_would_assert_on_are_refused_first(changes, needle):
+    from planner.agents.config import Args
+
+    with pytest.raises(ValueError, match=needle):
+        Args(**changes)
+
+
+def test_a_huge_baseline_multiple_is_capped_not_an_overflow():
+    from planner.personalization.options import baseline_row_count
+
+    assert baseline_row_count("1e308x", 10, 500) == 500 and baseline_row_count("2x", 10, 500) == 20

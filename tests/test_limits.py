@@ -107,11 +107,13 @@ def test_each_bound_itself_passes_the_range_check(end):
 
 
 def test_a_range_error_names_the_flag_the_value_and_the_range(capsys):
-    assert main(["perf", "--repeat", str(2**70)]) == 2
+    assert main(["perf", "--repeat", str(2**60)]) == 2
     assert capsys.readouterr().err == (
-        f"lc-planner perf: error: --repeat must be an integer in [1, 1,000] runs, got {2**70}\n"
+        f"lc-planner perf: error: --repeat must be an integer in [1, 1,000] runs, got {2**60}\n"
     )
     assert dict(ranges_of("perf"))["--repeat"].maximum == 1_000
+    assert main(["render", "--out", "a.gif", "--seed", str(10**400)]) == 2
+    assert capsys.readouterr().err.endswith("got an integer of 401 digits\n")
 
 
 @pytest.mark.parametrize(

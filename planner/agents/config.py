@@ -147,6 +147,8 @@ class Args:
         require_float("gamma", self.gamma, 0.0, 1.0)
         require_float("action_noise", self.action_noise, 0.0, MAX_ACTION_NOISE)
         object.__setattr__(self, "ent_coef", self._checked_ent_coef())
+        if self.algo == "ppo" and self.batch_size < 2:  # SB3 asserts it (advantage normalisation)
+            raise ValueError(f"PPO needs batch_size >= 2, got {self.batch_size}")
         if self.algo == "ppo" and (self.n_steps * self.n_envs) % self.batch_size:
             raise ValueError(
                 f"PPO needs n_steps * n_envs ({self.n_steps * self.n_envs}) divisible by "
@@ -179,13 +181,21 @@ class Args:
         is_auto = text.startswith("auto_")
         if is_auto and self.algo != "sac":
             raise ValueError(f"ent_coef 'auto_<value>' is for SAC only, got {self.ent_coef!r}")
-        try:
-            coef = float(text[len("auto_") :] if is_auto else text)
+        number = text[len("auto_") :] if is_auto else text
+        try:  # (no "1_0": Python reads it as 10, SB3 splits "auto_1_0" at its "_" and reads 1)
+            coef = math.nan if "_" in number else float(number)
         except ValueError:
+            coef = math.nan
+        if math.isnan(coef):
             raise ValueError(
                 f"ent_coef must be 'auto', 'auto_<number>' or a number, got {self.ent_coef!r}"
-            ) from None
-        if not (math.isfinite(coef) and 0 <= coef <= MAX_ENT_COEF):
+            )
+        if is_auto and not 0 < coef <= MAX_ENT_COEF:  # SB3 takes the log of the initial value
+            raise ValueError(
+                f"ent_coef 'auto_<value>' needs a value in (0, {MAX_ENT_COEF:g}], got "
+                f"{self.ent_coef!r}"
+            )
+        if not 0 <= coef <= MAX_ENT_COEF:
             raise ValueError(f"ent_coef must be in [0, {MAX_ENT_COEF:g}], got {self.ent_coef!r}")
         return text
 

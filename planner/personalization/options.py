@@ -113,7 +113,8 @@ def baseline_row_count(option: int | str, n_val: int, n_available: int) -> int:
             raise bad from None
         if not (math.isfinite(mult) and mult > 0):
             raise bad
-        return min(n_available, max(1, int(round(mult * n_val))))
+        rows = mult * n_val  # (a float: 1e308 × n overflows to inf, which min() then caps)
+        return n_available if rows >= n_available else max(1, int(round(rows)))
     if isinstance(option, bool) or not isinstance(option, (int, np.integer)) or option < 5:
         raise bad
     return min(n_available, int(option))
