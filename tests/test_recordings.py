@@ -243,3 +243,9 @@ def test_record_values_outside_the_bounds_are_refused(tmp_path):
         f"{path}: row 2, column speed_mps: speed must be in [1, 100] m/s, got '500'"
         in str(err.value).splitlines()
     )
+
+
+@pytest.mark.parametrize("paths", [b"a.csv", 3, [None], [b"a.csv"]])
+def test_paths_that_are_not_file_paths_are_refused(paths):
+    with pytest.raises(ValueError, match="paths must be"):
+        read_records(paths)

@@ -778,13 +778,17 @@ def refuse_repeated_files(name: str, paths: Iterable[str | os.PathLike[str]]) ->
     compared resolved). Only looks the paths up: no file is opened.
 
     Raises:
-        ValueError: one line naming ``name`` and both spellings.
+        ValueError: one line naming ``name`` and both spellings; or naming a path that is not a
+            ``str`` or ``os.PathLike`` (``os.stat`` would take bytes, or an int as a file
+            descriptor).
     """
     # Refused, not read once: whoever names a file twice has most likely mistyped the name of
     # another file, which would otherwise go unread without a word (and reading it twice
     # would count every record twice).
     seen: dict[tuple[object, ...], str] = {}
     for path in paths:
+        if not isinstance(path, (str, os.PathLike)):
+            raise ValueError(f"{name} must be file paths (str or os.PathLike), got {path!r}")
         key, again = _file_identity(path), str(path)
         if key in seen:
             first = seen[key]
@@ -836,6 +840,8 @@ def read_records(
     """
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
+    if isinstance(paths, (bytes, Mapping)) or not isinstance(paths, Iterable):
+        raise ValueError(f"paths must be a file path or several, got {paths!r}")
     given = list(paths)
     if not given:
         raise ValueError("paths: give at least one CSV file")
