@@ -67,6 +67,8 @@ def as_real_array(name: str, value: object) -> np.ndarray:
             f"{name} must hold real numbers (a float or integer dtype), got {what}: {_short(value)}"
         )
     try:
+        if dtype.itemsize <= 8:  # float64 or narrower, or an integer: exact or rounded, finite
+            return np.asarray(value, dtype=np.float64)
         with np.errstate(over="raise"):  # a long double beyond float64's range
             return np.asarray(value, dtype=np.float64)
     except FloatingPointError:

@@ -59,7 +59,7 @@ def sample_synthetic(rng: np.random.Generator, lane_width: float = DEFAULT_LANE_
         rng: the random generator (the environment passes its ``np_random``).
         lane_width: S_y, m (> 0), used by the "0.30 g reachable" acceptance test.
     """
-    sy = float(LANE_WIDTH.check("lane_width", lane_width))
+    sy = LANE_WIDTH.check_float("lane_width", lane_width)  # (per reset: no numpy for a float)
     lo_v, hi_v = SPEED_RANGE
     lo_s, hi_s = SX_BOUNDS
     k = shortest_sx_per_speed(sy)
