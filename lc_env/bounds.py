@@ -84,8 +84,8 @@ class Bound:
     def check_float(self, name: str, value: float) -> float:
         """:meth:`check` for one real number, without numpy when it is in range (the scalar
         fast paths); returns it as a float."""
-        if type(value) is float and self.minimum <= value <= self.maximum:
-            return value
+        if isinstance(value, float) and self.minimum <= value <= self.maximum:
+            return float(value)  # (a Python float, or numpy's float64, a float subclass)
         arr = self.check(name, value)  # anything else: converted, or the error worded
         if arr.ndim != 0:
             raise ValueError(f"{name} must be a single number, got shape {arr.shape}")

@@ -38,6 +38,7 @@ __all__ = [
     "optimal_sx_with_feasibility",
     "optimal_sx",
     "optimal_sx_one",
+    "optimal_sx_trusted",
 ]
 
 LIMIT_RTOL = 1e-9
@@ -138,6 +139,14 @@ def optimal_sx_one(
         ``(sx_star m, limit_reachable)``.
     """
     speed, sx_min, sx_max, a_lim, sy = check_scenario_one(speed, sx_min, sx_max, a_lim, sy)
+    return optimal_sx_trusted(speed, sx_min, sx_max, a_lim, sy, family)
+
+
+def optimal_sx_trusted(
+    speed: float, sx_min: float, sx_max: float, a_lim: float, sy: float, family: Family | None
+) -> tuple[float, bool]:
+    """:func:`optimal_sx_one` on floats the caller has checked (``score_one`` checks them
+    once for both)."""
     c = 6.0 if family is None else family.peak_accel
     unconstrained = speed * math.sqrt(c * sy / a_lim)
     return min(max(unconstrained, sx_min), sx_max), unconstrained <= sx_max * (1.0 + LIMIT_RTOL)

@@ -63,7 +63,7 @@ from lc_env.bounds import ACCEL_LIMIT, LANE_WIDTH, LENGTH, SPEED, check_scenario
 from lc_env.constants import DEFAULT_LANE_WIDTH, G
 from lc_env.families import CUBIC, Family
 from lc_env.families import family as _family
-from lc_env.optimum import optimal_sx_one, optimal_sx_with_feasibility, within_limit
+from lc_env.optimum import optimal_sx_trusted, optimal_sx_with_feasibility, within_limit
 from lc_env.trajectory import (
     duration,
     peak_lateral_accel,
@@ -355,7 +355,7 @@ def score_one(
         speed, sx_min, sx_max, a_lim, lane_width, "lane_width"
     )
     fam = CUBIC if family is None else _family(family)
-    sx_star, reachable = optimal_sx_one(speed, sx_min, sx_max, a_lim, lane_width, fam)
+    sx_star, reachable = optimal_sx_trusted(speed, sx_min, sx_max, a_lim, lane_width, fam)
     cfg = _DEFAULT_CONFIG if config is None else as_config("config", config, RewardConfig)
     if not isinstance(collision, (bool, np.bool_)):
         raise ValueError(f"collision must be a bool, got {collision!r}")

@@ -16,6 +16,7 @@ import numpy as np
 _C = TypeVar("_C")
 
 __all__ = [
+    "REAL_SCALAR_TYPES",
     "as_real_array",
     "as_float_array",
     "as_float_vector",
@@ -78,6 +79,13 @@ def as_real_array(name: str, value: object) -> np.ndarray:
 
 
 _REAL_TYPES = (float, int, np.floating, np.integer)
+
+REAL_SCALAR_TYPES = frozenset(
+    {float, int, np.float64, np.float32, np.float16}
+    | {np.int8, np.int16, np.int32, np.int64, np.uint8, np.uint16, np.uint32, np.uint64}
+)
+"""The scalar types a fast path may take as they are (``type(x) in REAL_SCALAR_TYPES``: no bool,
+no long double); anything else goes through :func:`as_real_array`."""
 
 
 def _refuse_odd_elements(name: str, value: object) -> None:

@@ -24,7 +24,7 @@ import numpy as np
 from lc_env.bounds import ACCEL_LIMIT, LANE_WIDTH, LENGTH, SPEED
 from lc_env.optimum import LIMIT_RTOL, optimal_sx, optimal_sx_with_feasibility, scenario_arrays
 from lc_env.trajectory import DEFAULT_LANE_WIDTH
-from lc_env.validation import require_float, require_int
+from lc_env.validation import REAL_SCALAR_TYPES, require_float, require_int
 
 __all__ = ["optimal_sx", "optimal_sx_with_feasibility", "exhaustive_search", "MAX_CANDIDATES"]
 
@@ -46,7 +46,7 @@ def _scalar_case(values: tuple) -> tuple[float, float, float, float, float] | No
     for x in values:
         # Python floats and ints (not bool) and numpy's real scalars only: anything else (a
         # string, a bool, a complex) is for the array path to refuse by name.
-        if type(x) is not float and type(x) is not int and type(x) not in _REAL_NUMPY:
+        if type(x) not in REAL_SCALAR_TYPES:
             return None
         if type(x) is int and not -(2**53) <= x <= 2**53:
             return None  # (an int beyond float: the array path words the error)
@@ -60,12 +60,6 @@ def _scalar_case(values: tuple) -> tuple[float, float, float, float, float] | No
     ):
         return v, lo, hi, a, s
     return None
-
-
-_REAL_NUMPY = frozenset(
-    {np.float64, np.float32, np.float16, np.int8, np.int16, np.int32, np.int64}
-    | {np.uint8, np.uint16, np.uint32, np.uint64}
-)
 
 
 def exhaustive_search(

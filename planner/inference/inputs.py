@@ -89,6 +89,6 @@ def validated_scenario(speed: Any, sx_min: Any, sx_max: Any) -> tuple[float, flo
             digits = str(abs(value))
             shown = value if len(digits) <= 20 else f"an integer of {len(digits)} digits"
             raise ValueError(f"{name} must be in {bound.text()}, got {shown}")
-        row.append(float(bound.check(name, as_real_array(name, value))))
+        row.append(bound.check_float(name, value))  # (as_real_array: no bool, str, masked...)
     require_ordered_range("sx_min", row[1], "sx_max", row[2])
     return row[0], row[1], row[2]

@@ -30,6 +30,7 @@ from lc_env.actions import sx_to_action
 from lc_env.bounds import LENGTH, SPEED
 from lc_env.observation import observation_to_si
 from lc_env.validation import (
+    REAL_SCALAR_TYPES,
     as_float_array,
     require_choice,
 )
@@ -47,10 +48,6 @@ from planner.inference.scaling import RobustScaler, YeoJohnson
 from planner.io import json_number, reading_artifact
 
 __all__ = ["GatedPlanner", "SingleHeadPlanner", "PlanDetails", "validate_inputs", "load_planner"]
-
-
-_REAL_SCALARS = frozenset({float, int, np.float64, np.float32, np.float16, np.int64, np.int32})
-"""The scalar types ``plan``'s fast path takes as they are (anything else is checked by name)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -229,9 +226,9 @@ class _PlannerBase:
         # Scalar fast path for the common, valid case; anything else goes through the named
         # checks (planner.inference.inputs.validated_scenario) and the batch path.
         if (
-            type(speed) in _REAL_SCALARS
-            and type(sx_min) in _REAL_SCALARS
-            and type(sx_max) in _REAL_SCALARS
+            type(speed) in REAL_SCALAR_TYPES
+            and type(sx_min) in REAL_SCALAR_TYPES
+            and type(sx_max) in REAL_SCALAR_TYPES
         ):
             try:
                 v, lo, hi = float(speed), float(sx_min), float(sx_max)
