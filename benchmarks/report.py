@@ -131,6 +131,13 @@ SECTIONS: tuple[Section, ...] = (
         figures={"s.png": "highway_scenarios.png"},
     ),
     Section(
+        "realism",
+        "real drivers' lane changes (CommonRoad NGSIM US-101) against every policy",
+        (Run(_script("realism", "--json", "{tmp}/r.json"),
+             _script("realism", "--bootstrap", "200", "--json", "{tmp}/r.json"),
+             {"realism": "r.json"}),),
+    ),
+    Section(
         "closed_loop",
         "collisions of constant-speed-safe lane changes when highway traffic reacts",
         (Run(_script("closed_loop", "--n", "300", "--json", "{tmp}/c.json"),

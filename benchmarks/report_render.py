@@ -427,6 +427,20 @@ def perf_full(r: dict) -> str:
     return table(r["perf"])
 
 
+def _harness_native_steps(r: dict) -> str:
+    # planner/perf/harness.py's measure_vector times the native env in runs of a quarter of
+    # --vector-steps (at least 10), as it did when the committed perf.json was measured.
+    return f"{max(r['perf']['args']['vector_steps'] // 4, 10):,}"
+
+
+PERF_FACTS: dict[str, Callable[[dict], str]] = {
+    "native_millions": lambda r: f"{r['perf']['vector']['native']['eps_per_s'] / 1e6:.1f} million",
+    "native_steps": _harness_native_steps,
+}
+"""The harness's native-vector-env row, as the pages that set it beside
+``vector_env_speed``'s (a separate run) cite it."""
+
+
 def vector_table(r: dict) -> str:
     single = r["speed"]["single"]["eps_per_s"]
     lines = [f"| back end | N | episodes/s: median [min–max] | × single env ({single:,.0f}/s) |",
@@ -909,6 +923,10 @@ def _peer_table(r: dict) -> str:
     return _renderer_module("peer_comparison").table(r["peer"])
 
 
+def _realism_table(r: dict) -> str:
+    return _renderer_module("realism").table(r["realism"]["results"])
+
+
 BLOCKS: dict[str, dict[str, Callable[[dict], str]]] = {
     "main_study": {"headline": main_headline, "table": main_table, "paper": main_paper},
     "highway_study": {"table": highway_table},
@@ -939,6 +957,7 @@ BLOCKS: dict[str, dict[str, Callable[[dict], str]]] = {
     "planner_targets": {"report": planner_targets_report},
     "scenarios": {"table": scenarios_table},
     "closed_loop": {"table": closed_loop_table},
+    "realism": {"table": _realism_table},
 }
 """Section → block name → the function making the block from the section's ``results``."""
 
@@ -946,6 +965,7 @@ FACTS: dict[str, dict[str, Callable[[dict], str]]] = {
     "main_study": MAIN_FACTS,
     "planner_targets": PLANNER_FACTS,
     "vector_env_speed": VECTOR_FACTS,
+    "perf": PERF_FACTS,
     "planning_spread": SPREAD_FACTS,
     "personalize_records": PERSONALIZE_FACTS,
     "study_scaling": SCALING_FACTS,

@@ -1,8 +1,13 @@
 """Lane-change trajectory model and the Gymnasium environment ``LaneChange-v0``.
 
 Importing this package registers ``LaneChange-v0`` with Gymnasium (idempotently, so repeated
-imports or ``gym.make("lc_env:LaneChange-v0")`` are safe). The environment module itself, and
-highway-env with it, is imported only when an environment is made.
+imports or ``gym.make("lc_env:LaneChange-v0")`` are safe): ``gym.make`` gives
+:class:`lc_env.env.LaneChangeEnv`, ``gym.make_vec`` the native vector env
+:class:`lc_env.vector.LaneChangeVectorEnv` (or, with ``vectorization_mode="sync"`` /
+``"async"``, Gymnasium's own vector envs of ``LaneChangeEnv``). Both default to the same task,
+synthetic traffic with the SI observation (docs/environment.md, "The default task"). The
+environment modules are imported only when an environment is made, and highway-env only for
+``traffic="highway"``.
 """
 
 from __future__ import annotations

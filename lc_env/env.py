@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.core import RenderFrame
+from gymnasium.vector import AutoresetMode
 
 from lc_env.actions import ACTION_HIGH, ACTION_LOW, action_to_sx_one, clip_action_one
 from lc_env.bounds import LANE_WIDTH, LENGTH, SPEED
@@ -59,8 +60,9 @@ _CONFIG_KWARGS = ("reward_config", "gap_acceptance", "highway_config")
 
 def jsonable_spec(spec: Any) -> Any:
     """``spec`` with every config dataclass among its kwargs replaced by the dict of its
-    fields, so that ``spec.to_json()`` works and ``gym.make(EnvSpec.from_json(...))`` rebuilds
-    the same environment (the keywords take either form)."""
+    fields, and the vector env's ``autoreset_mode`` enum by its name, so that
+    ``spec.to_json()`` works and ``gym.make(EnvSpec.from_json(...))`` (or ``gym.make_vec``)
+    rebuilds the same environment (the keywords take either form)."""
     if spec is None or not isinstance(getattr(spec, "kwargs", None), Mapping):
         return spec
     kwargs = dict(spec.kwargs)
@@ -70,6 +72,9 @@ def jsonable_spec(spec: Any) -> Any:
         if dataclasses.is_dataclass(value) and not isinstance(value, type):
             kwargs[key] = config_to_dict(value)
             changed = True
+    if isinstance(kwargs.get("autoreset_mode"), AutoresetMode):
+        kwargs["autoreset_mode"] = kwargs["autoreset_mode"].name
+        changed = True
     return dataclasses.replace(spec, kwargs=kwargs) if changed else spec
 
 
@@ -135,11 +140,13 @@ class LaneChangeEnv(gym.Env):
 
     ``reset`` samples a scenario from the ``traffic`` source:
 
-    - ``"highway"`` (default): a two-lane highway-env road with lanes ``lane_width`` wide, the ego
-      at a speed drawn across 20–120 km/h, vehicles ahead of and behind it in its lane and the
-      target lane; IDM/MOBIL traffic runs a few seconds, then the gap-acceptance model
-      (:mod:`lc_env.gap_acceptance`) derives [S_x,min, S_x,max] (:mod:`lc_env.scenarios.highway`).
-    - ``"synthetic"``: the paper's Monte Carlo setting (:mod:`lc_env.scenarios.synthetic`).
+    - ``"synthetic"`` (default): the paper's Monte Carlo setting
+      (:mod:`lc_env.scenarios.synthetic`).
+    - ``"highway"``: a two-lane highway-env road with lanes ``lane_width`` wide, the ego at a
+      speed drawn across 20–120 km/h, vehicles ahead of and behind it in its lane and the target
+      lane; IDM/MOBIL traffic runs a few seconds, then the gap-acceptance model
+      (:mod:`lc_env.gap_acceptance`) derives [S_x,min, S_x,max] (:mod:`lc_env.scenarios.highway`;
+      needs the ``highway`` extra).
 
     Scenarios with no feasible range (or where 0.30 g cannot be met, for synthetic) are redrawn;
     ``info["resamples"]`` counts the rejected draws. ``options={"scenario": [V_s, S_x,min,
@@ -165,22 +172,34 @@ class LaneChangeEnv(gym.Env):
     (``"predict"``, ``"simulate"`` or ``"none"`` without traffic), ``regret``. Both also carry
     highway-env's names: ``speed`` (V_s, m/s) and ``crashed`` (= ``collision``).
 
+    ## Defaults
+
+    The default task is the one every entry point uses (``gym.make``, ``gym.make_vec`` in every
+    mode, ``lc-planner train-agent``, the study, the shipped agents and RL Zoo modules):
+    synthetic traffic, the paper's Monte Carlo setting, which needs no highway-env; and the SI
+    observation, in the units of the paper, the planners' ``plan`` and the study. Learners
+    whose network has no input normalisation take ``observation="scaled"`` (the shipped RL Zoo
+    modules do; the shipped SB3 agents normalise inside their policy); the planners' and
+    agents' ``predict`` accept either (docs/environment.md, "The default task").
+
     ## Vector environments
 
-    ``gym.make_vec("lc_env:LaneChange-v0", num_envs=N, vectorization_mode="vector_entry_point",
-    traffic="synthetic")`` gives :class:`lc_env.vector.LaneChangeVectorEnv`: all N episodes in
-    one numpy call, one real episode per sub-environment and step (same-step autoreset), the
-    same scenarios as N of these environments seeded ``seed + i``.
+    ``gym.make_vec("lc_env:LaneChange-v0", num_envs=N)`` (the registration's vector entry point,
+    also ``vectorization_mode="vector_entry_point"``) gives
+    :class:`lc_env.vector.LaneChangeVectorEnv` for synthetic traffic: all N episodes in one
+    numpy call, the same episodes as N of these environments seeded ``seed + i`` under
+    ``SyncVectorEnv``, in every autoreset mode (``autoreset_mode=``: ``NEXT_STEP``, the
+    default, ``SAME_STEP`` or ``DISABLED``).
 
     ## Arguments
 
     ```python
     import gymnasium as gym
-    env = gym.make("lc_env:LaneChange-v0", traffic="highway", profile="baseline",
+    env = gym.make("lc_env:LaneChange-v0", traffic="synthetic", profile="baseline",
                    lane_width=3.5, safety_check="predict", render_mode=None)
     ```
 
-    - ``traffic``: ``"highway"`` | ``"synthetic"``.
+    - ``traffic``: ``"synthetic"`` (default) | ``"highway"``.
     - ``profile``: ``"baseline"`` (0.12 g) | ``"comfort"`` (0.03 g) | ``"mobility"`` (0.30 g), or a
       custom peak lateral-acceleration limit in m/s².
     - ``lane_width``: S_y, m (default 3.5).
@@ -230,7 +249,7 @@ class LaneChangeEnv(gym.Env):
 
     def __init__(
         self,
-        traffic: str = "highway",
+        traffic: str = "synthetic",
         profile: str | float = "baseline",
         lane_width: float = DEFAULT_LANE_WIDTH,
         safety_check: str = "predict",

@@ -35,6 +35,7 @@ DISTRIBUTIONS = {
     "highway_env": "highway-env",
     "pygame": "pygame-ce",
     "PIL": "pillow",
+    "commonroad": "commonroad-io",
 }
 """Module → the distribution that installs it, where the names differ."""
 

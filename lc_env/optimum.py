@@ -93,10 +93,11 @@ def optimal_sx_with_feasibility(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Closed-form S_x* (m) and whether the limit can be met inside the range.
 
+    The arguments but ``family`` broadcast together.
+
     Args:
         speed: V_s, m/s (> 0). sx_min, sx_max: feasible range, m (0 < sx_min < sx_max).
         a_lim: peak lateral-acceleration limit, m/s² (> 0). sy: lateral displacement, m (> 0).
-        All broadcast together.
         family: ``"cubic"`` (the paper's) or ``"quintic"``.
 
     Returns:

@@ -293,13 +293,15 @@ def score(
 ) -> Scores:
     """Score lane changes of length ``sx`` in scenarios (speed, sx_min, sx_max).
 
+    The arguments but ``config`` and ``family`` broadcast together (e.g. shape (N,) scenarios
+    against (P, N) policies' choices).
+
     Args:
         sx: S_x, m (> 0). speed: V_s, m/s (> 0). sx_min, sx_max: the feasible range, m
             (0 < sx_min < sx_max). a_lim: the profile's limit, m/s² (> 0). lane_width: S_y, m.
         collision: whether each lane change collided (bool).
         config: reward weights.
         family: ``"cubic"`` or ``"quintic"``.
-        All broadcast together (e.g. shape (N,) scenarios against (P, N) policies' choices).
 
     Returns:
         :class:`Scores` with arrays of the broadcast shape.

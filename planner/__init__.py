@@ -12,9 +12,11 @@ first use, and planning needs numpy only.
 - :func:`personalize_from_records` — a planner personalized from a driver's lane changes
   (:mod:`planner.personalization`).
 
-Training (:mod:`planner.training`, torch), the SB3 agents (:mod:`planner.agents`), the
-comparison study (:mod:`planner.evaluation`) and the command line (:mod:`planner.cli`) are
-imported explicitly.
+The SB3 agents are ``planner.agents`` (:mod:`planner.agents`), reachable after a plain
+``import planner``: the attribute imports that package on first use, and its names import
+torch and Stable-Baselines3 on theirs (``planner.agents.import_sb3_zip_executing_its_code``).
+Training (:mod:`planner.training`, torch), the comparison study (:mod:`planner.evaluation`) and
+the command line (:mod:`planner.cli`) are imported explicitly.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ _LAZY = {
     "read_records": "planner.personalization.recordings",
     "read_highd": "planner.personalization.highd",
     "RecordSet": "planner.personalization.recordings",
+    "agents": "planner.agents",  # the subpackage; light until one of its names is used
 }
 
 __getattr__, __dir__, __all__ = _lazy.exports(__name__, _LAZY)

@@ -17,8 +17,9 @@ def exports(
     package: str, table: Mapping[str, str]
 ) -> tuple[Callable[[str], Any], Callable[[], list[str]], list[str]]:
     """``(__getattr__, __dir__, __all__)`` for ``package`` exporting ``table`` (name → the
-    module that defines it, or ``"module:attribute"`` for a name defined under another one).
-    Assign them at the package's top level."""
+    module that defines it, or ``"module:attribute"`` for a name defined under another one,
+    or ``"package.name"`` itself for a subpackage reachable as an attribute: importing it runs
+    its ``__init__`` only). Assign them at the package's top level."""
     namespace = importlib.import_module(package).__dict__
 
     def __getattr__(name: str) -> Any:
@@ -26,7 +27,11 @@ def exports(
         if where is None:
             raise AttributeError(f"module {package!r} has no attribute {name!r}")
         module, _, attr = where.partition(":")
-        value = getattr(importlib.import_module(module), attr or name)
+        imported = importlib.import_module(module)
+        if module == f"{package}.{name}" and not attr:
+            value: Any = imported  # the subpackage itself
+        else:
+            value = getattr(imported, attr or name)
         namespace[name] = value
         return value
 

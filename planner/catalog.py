@@ -3,7 +3,10 @@
 :data:`SHIPPED` lists the models shipped in ``planner/pretrained/<name>/`` with their kind
 (``gated``, ``single`` or ``sb3``), the profile each serves (its reward and regret are measured
 against that profile's limit) and the command that reproduces it. :func:`load_pretrained` and
-:func:`load` are the two loaders; both return a :class:`Policy`.
+:func:`load` are the two loaders; both return a :class:`Policy`. :func:`resolve` is the one
+resolver every option that names a model goes through (``lc-planner plan --model``,
+``personalize --base``, ``benchmark --policies``, ``render --policy``): a shipped or registered
+name, or an artifact directory, alike.
 
 Artifacts are read by their format: a directory with ``planner.json`` is an MLP planner
 (:func:`planner.inference.load_planner`, numpy only); one with ``agent.json`` is a
@@ -15,7 +18,7 @@ from __future__ import annotations
 
 import importlib
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -25,6 +28,7 @@ import numpy as np
 
 from lc_env.profiles import PROFILES
 from planner.inference import GatedPlanner, SingleHeadPlanner, load_planner
+from planner.io import UnsupportedFormatVersion
 
 __all__ = [
     "KINDS",
@@ -41,7 +45,9 @@ __all__ = [
     "unregister_pretrained",
     "load_pretrained",
     "load",
+    "resolve",
     "resolve_planner",
+    "served_profile",
     "UnknownModel",
     "ModelNotInstalled",
 ]
@@ -250,56 +256,200 @@ def load_pretrained(name: str) -> Policy:
 _ARTIFACT_FILES = ("planner.json", "agent.json", "policy.safetensors", "model.zip")
 """Files that name their artifact directory when given instead of it."""
 
+_ZIP_IMPORT = (
+    "an SB3 .zip is pickle and is never loaded implicitly (unpickling runs code from the file); "
+    "if you trust it, convert it into an artifact directory with "
+    "planner.agents.import_sb3_zip_executing_its_code"
+)
+
+
+def _artifact_dir(path: str | os.PathLike[str]) -> Path:
+    """The directory ``path`` names: itself, or the directory of one of its artifact files."""
+    p = Path(path)
+    return p.parent if p.is_file() and p.name in _ARTIFACT_FILES else p
+
 
 def load(path: str | os.PathLike[str]) -> Policy:
     """Load the artifact at ``path``: a directory written by ``planner.save`` / ``lc-planner
     train`` (``planner.json``) or by ``lc-planner train-agent`` (``agent.json``), or its
     ``planner.json``, ``agent.json`` or ``policy.safetensors``. Nothing is unpickled: an agent
-    directory of format version 1 (SB3's ``model.zip``) is refused with a ``ValueError`` that
-    names the explicit import."""
-    p = Path(path)
-    if p.is_file() and p.name in _ARTIFACT_FILES:
-        p = p.parent
+    directory of format version 1 (SB3's ``model.zip``) and a ``.zip`` file are refused with a
+    ``ValueError`` that names the explicit import."""
+    p = _artifact_dir(path)
     if not p.exists():
         raise ValueError(f"path: no planner artifact at {str(p)!r}")
     if not p.is_dir():
+        if p.suffix.lower() == ".zip":
+            raise ValueError(f"{str(p)!r} is not a planner artifact directory: {_ZIP_IMPORT}")
         raise ValueError(f"{str(p)!r} is not a planner artifact directory")
     if (p / "planner.json").is_file():
         return load_planner(p)
     if (p / "agent.json").is_file():
-        return _import(_AGENT_LOADER)(p)
+        return _import(_AGENT_LOADER)(p)  # the checked safetensors + JSON loader
+    if (p / "model.zip").exists():
+        raise ValueError(
+            f"{str(p)!r} is not a planner artifact (no planner.json or agent.json), it holds a "
+            f"model.zip: {_ZIP_IMPORT}"
+        )
     raise ValueError(
         f"{str(p)!r} is not a planner artifact: planner.json is missing (nor is it an agent: "
         "agent.json is missing)"
     )
 
 
+_PLANNER_KINDS = ("gated", "single")
+_KIND_WORDS = {
+    "gated": "a gated planner",
+    "single": "a single-head planner",
+    "sb3": "an SB3 agent",
+    "planner": "an MLP planner",  # planner.json, kind not read yet
+}
+
+
+def _kind_words(kinds: Collection[str]) -> str:
+    if set(kinds) == set(_PLANNER_KINDS):
+        return "an MLP planner"
+    return " or ".join(_KIND_WORDS[k] for k in KINDS if k in kinds) or "any model"
+
+
+def _kind_of(model: Any) -> str | None:
+    """The :data:`KINDS` entry of a loaded model (None for an object of a registered loader
+    that is neither a planner nor one of :mod:`planner.agents`' classes)."""
+    if isinstance(model, GatedPlanner):
+        return "gated"
+    if isinstance(model, SingleHeadPlanner):
+        return "single"
+    # planner.agents' SAC / TD3 / PPO say they belong to the public package (not imported here:
+    # a lower layer knows the agents by that name only).
+    return "sb3" if getattr(type(model), "__module__", None) == "planner.agents" else None
+
+
+def _refuse_kind(argument: str, spec: Any, kind: str | None, kinds: Collection[str]) -> None:
+    if kind is not None and kind not in kinds:
+        raise ValueError(
+            f"{argument}: {str(spec)!r} is {_KIND_WORDS[kind]}, not {_kind_words(kinds)}"
+        )
+
+
+def resolve(
+    spec: Any,
+    argument: str = "model",
+    *,
+    kinds: Collection[str] = KINDS,
+    also: Sequence[str] = (),
+    other: Sequence[str] = (),
+) -> Policy:
+    """The model ``spec`` names, loaded: the one resolver of every option that names a model.
+
+    ``spec`` is, in this order:
+
+    1. a model already loaded (a :class:`Policy`): returned as it is;
+    2. a shipped or registered name (:func:`available_pretrained`): :func:`load_pretrained`;
+    3. an artifact directory, or its ``planner.json``, ``agent.json`` or
+       ``policy.safetensors``: :func:`load` (a planner, numpy only; an SB3 agent through the
+       checked safetensors + JSON loader of :mod:`planner.agents.artifact`, never SB3's
+       pickled ``model.zip``). A name wins over a directory of the same name: write
+       ``./planner-pcomf`` for the directory.
+
+    Args:
+        spec: the name, path or model.
+        argument: the option or parameter named in error messages (``"--model"``).
+        kinds: the :data:`KINDS` accepted; a model of another kind is refused, before it is
+            loaded when its catalog entry or its artifact's JSON file tells (so refusing an
+            SB3 agent imports no torch).
+        also: other names the option takes (``"oracle"``), listed in the unknown-name error.
+        other: other forms the option takes, for that error (``"module:attribute"``).
+
+    Raises:
+        UnknownModel: ``spec`` is neither a known name nor an existing path.
+        ModelNotInstalled: a shipped model whose directory is absent from this install.
+        UnsupportedFormatVersion: an artifact of a format version this code does not read.
+        ValueError: a path that holds no artifact (an SB3 ``.zip`` among them), an artifact that
+            fails its checks, a model of a kind not in ``kinds``, or a ``spec`` of another type.
+    """
+    if not kinds or not set(kinds) <= set(KINDS):
+        raise ValueError(f"kinds must name some of {KINDS}, got {kinds!r}")
+    if not isinstance(spec, (str, os.PathLike)):
+        if isinstance(spec, Policy):
+            _refuse_kind(argument, getattr(spec, "name", spec), _kind_of(spec), kinds)
+            return spec
+        noun = "planner" if set(kinds) <= set(_PLANNER_KINDS) else "model"
+        raise ValueError(
+            f"{argument} must be a {noun} name, a path or a {noun}, got {type(spec).__name__}"
+        )
+    if isinstance(spec, str) and spec in available_pretrained():
+        if spec in SHIPPED:  # said before the model (torch, for an agent) is loaded
+            _refuse_kind(argument, spec, SHIPPED[spec].kind, kinds)
+        model = _naming(argument, load_pretrained, spec)
+    elif str(spec) and Path(spec).exists():
+        p = _artifact_dir(spec)
+        if (p / "agent.json").is_file() and not (p / "planner.json").is_file():
+            _refuse_kind(argument, spec, "sb3", kinds)
+        elif (p / "planner.json").is_file() and not set(kinds) & set(_PLANNER_KINDS):
+            _refuse_kind(argument, spec, "planner", kinds)
+        model = _naming(argument, load, spec)
+    else:
+        raise _unknown(argument, str(spec), kinds, also, other)
+    _refuse_kind(argument, spec, _kind_of(model), kinds)
+    return model
+
+
+def _naming(argument: str, loader: Callable[[Any], Policy], spec: Any) -> Policy:
+    """``loader(spec)``, its plain ``ValueError`` (an artifact that fails a check, a path that
+    holds none) and :class:`UnsupportedFormatVersion` prefixed with ``argument``; the lookup
+    errors, which the callers tell apart by type, unchanged."""
+    try:
+        return loader(spec)
+    except UnsupportedFormatVersion as exc:
+        raise UnsupportedFormatVersion(f"{argument}: {exc}", exc.found) from None
+    except ValueError as exc:
+        if type(exc) is not ValueError or str(exc).startswith(f"{argument}:"):
+            raise
+        raise ValueError(f"{argument}: {exc}") from None
+
+
+def _unknown(
+    argument: str, spec: str, kinds: Collection[str], also: Sequence[str], other: Sequence[str]
+) -> UnknownModel:
+    """The error for a ``spec`` that is neither a name nor an existing path: a path is told so
+    (no list of names), a name gets the names the option takes."""
+    if os.sep in spec or "/" in spec or spec.startswith((".", "~")):
+        return UnknownModel(f"{argument}: no artifact directory at {spec!r} (no such path)")
+    shipped = [n for n in available_pretrained() if n not in SHIPPED or SHIPPED[n].kind in kinds]
+    if set(kinds) <= set(_PLANNER_KINDS) and not also and not other:
+        return UnknownModel(
+            f"{argument}: {spec!r} is neither a shipped planner ({', '.join(shipped)}) nor a "
+            "planner directory"
+        )
+    alternatives = [f"a policy name ({', '.join([*also, *shipped])})", "an artifact directory"]
+    alternatives += other
+    return UnknownModel(
+        f"{argument}: {spec!r} is not {', '.join(alternatives[:-1])} or {alternatives[-1]}"
+    )
+
+
+def served_profile(model: Any, name: str | None = None) -> str | None:
+    """The profile a model serves (its reward and regret are measured against that profile):
+    the catalog's for a shipped ``name``, else what its artifact records (an agent's
+    ``profile``, a planner's data ``source``), else None (a planner personalised from a
+    driver's records serves that driver, no named profile)."""
+    if name is not None and name in SHIPPED:
+        return SHIPPED[name].profile
+    recorded = getattr(model, "lc_profile", None)  # an agent: agent.json's profile
+    if recorded is None:
+        metadata = getattr(model, "metadata", None)
+        source = metadata.get("source") if isinstance(metadata, dict) else None
+        recorded = source.get("profile") if isinstance(source, dict) else None
+    return recorded if isinstance(recorded, str) and recorded in PROFILES else None
+
+
 def resolve_planner(spec: Any, what: str = "base") -> GatedPlanner | SingleHeadPlanner:
-    """An MLP planner from a planner object, a shipped or registered name, or a directory.
+    """An MLP planner from a planner object, a shipped or registered name, or a directory:
+    :func:`resolve` restricted to the planners.
 
     Raises ``ValueError`` naming ``what`` when ``spec`` is none of these, or is an SB3 agent.
     """
-    if isinstance(spec, (GatedPlanner, SingleHeadPlanner)):
-        return spec
-    if not isinstance(spec, (str, os.PathLike)):
-        raise ValueError(
-            f"{what} must be a planner name, a path or a planner, got {type(spec).__name__}"
-        )
-    if isinstance(spec, str) and spec in available_pretrained():
-        if spec in SHIPPED and SHIPPED[spec].kind == "sb3":  # said before torch is imported
-            raise ValueError(f"{what}: {spec!r} is an SB3 agent, not an MLP planner")
-        model = load_pretrained(spec)
-    elif Path(spec).exists():
-        p = Path(spec)
-        p = p.parent if p.is_file() and p.name in _ARTIFACT_FILES else p
-        if (p / "agent.json").is_file() and not (p / "planner.json").is_file():
-            raise ValueError(f"{what}: {str(spec)!r} is an SB3 agent, not an MLP planner")
-        model = load(spec)
-    else:
-        raise ValueError(
-            f"{what}: {str(spec)!r} is neither a shipped planner "
-            f"({', '.join(available_pretrained())}) nor a planner directory"
-        )
-    if not isinstance(model, (GatedPlanner, SingleHeadPlanner)):
+    model = resolve(spec, what, kinds=_PLANNER_KINDS)
+    if not isinstance(model, (GatedPlanner, SingleHeadPlanner)):  # a registered loader's object
         raise ValueError(f"{what}: {str(spec)!r} is not an MLP planner")
     return model

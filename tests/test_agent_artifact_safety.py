@@ -84,12 +84,20 @@ def test_a_pickle_payload_runs_through_no_loading_entry_point(tmp_path, capsys):
     argv_plan = ["plan", "--model", str(agent)]
     argv_pers = ["personalize", "--base", str(agent), "--data", str(data),
                  "--out", str(tmp_path / "p")]  # fmt: skip
-    for argv in (argv_plan, argv_pers):
+    # Every option that names a model goes through the one resolver, and so the safe loader.
+    argv_bench = ["benchmark", "--policies", "oracle-comfort", str(agent), "--episodes", "5",
+                  "--no-figures", "--no-progress", "--out", str(tmp_path / "b")]  # fmt: skip
+    argv_render = ["render", "--policy", str(agent), "--out", str(tmp_path / "r.gif")]
+    for argv in (argv_plan, argv_pers, argv_bench, argv_render):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and re.search("never loaded implicitly|is an SB3 agent", err[0]), err
+    for argv in (argv_plan, argv_bench, argv_render):  # the zip itself is refused by name
+        assert main([str(agent / "model.zip") if a == str(agent) else a for a in argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "import_sb3_zip_executing_its_code" in err[0], err
     assert not marker.exists()
-    assert not (tmp_path / "p").exists()
+    assert not any((tmp_path / name).exists() for name in ("p", "b", "r.gif"))
     # The explicit import is what runs it: the payload is live.
     imported = import_sb3_zip_executing_its_code(
         agent / "model.zip", tmp_path / "imported", algo="td3", profile="comfort"
@@ -257,3 +265,37 @@ def test_observation_scale_must_be_positive(agent_copy):
     _rewrite_weights(agent_copy, lambda t: t.update({key: np.zeros_like(t[key])}))
     with pytest.raises(ValueError, match="bad values"):
         load_agent(agent_copy)
+
+
+def _fresh(code: str) -> list[str]:
+    """Lines printed by ``code`` in a fresh interpreter (nothing imported before it)."""
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    return res.stdout.split()
+
+
+def test_planner_agents_is_reachable_after_a_plain_import_planner_and_light():
+    code = (
+        "import sys, planner\n"
+        "print(planner.agents.__name__, 'agents' in dir(planner))\n"
+        "print(*sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules) or '-')\n"
+    )
+    assert _fresh(code) == ["planner.agents", "True", "-"]
+
+
+@pytest.mark.slow
+def test_the_explicit_zip_import_is_reachable_after_a_plain_import_planner():
+    # It raised AttributeError: module 'planner' has no attribute 'agents'.
+    code = (
+        "import planner\n"
+        "f = planner.agents.import_sb3_zip_executing_its_code\n"
+        "print(f.__module__, f.__name__, planner.agents.TD3.__module__)\n"
+    )
+    assert _fresh(code) == [
+        "planner.agents.artifact",
+        "import_sb3_zip_executing_its_code",
+        "planner.agents",
+    ]

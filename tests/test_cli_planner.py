@@ -103,3 +103,115 @@ def test_plan_unknown_model_lists_names(capsys):
     assert main(["plan", "--model", "no-such-model"]) == 2
     err = capsys.readouterr().err
     assert "planner-pcomf" in err and "benchmark-3" in err
+
+
+# ------------------------------------------- a shipped name or an artifact directory, alike
+
+
+@pytest.fixture()
+def artifacts(tmp_path):
+    """Copies of two shipped artifacts, the smallest at hand: a planner's and an agent's."""
+    import shutil
+
+    from planner.catalog import SHIPPED
+
+    out = {}
+    for name, copy in (("benchmark-2", "my planner"), ("sb3-comfort", "my-agent")):
+        if not SHIPPED[name].path.is_dir():
+            pytest.skip(f"{name} is not shipped in this checkout")
+        out[name] = tmp_path / "artifacts" / copy
+        shutil.copytree(SHIPPED[name].path, out[name])
+    return out
+
+
+def _one_error_line(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+def test_plan_takes_an_artifact_directory_like_a_name(artifacts, capsys):
+    assert main(["plan", "--model", "benchmark-2"]) == 0
+    by_name = capsys.readouterr().out
+    assert main(["plan", "--model", str(artifacts["benchmark-2"])]) == 0
+    assert capsys.readouterr().out == by_name  # a long path is shown by its artifact's name
+    assert main(["plan", "--model", str(artifacts["sb3-comfort"] / "agent.json")]) == 0
+    assert "SB3 policy" in capsys.readouterr().out  # an agent, through the safe loader
+    for arg, needle in (
+        (str(artifacts["benchmark-2"].parent / "gone"), "--model: no artifact directory at"),
+        ("nope", "--model: 'nope' is not a policy name (oracle, planner-pcomf"),
+        (str(artifacts["benchmark-2"] / "planner.json.zip"), "no artifact directory at"),
+    ):
+        assert main(["plan", "--model", arg]) == 2
+        line = _one_error_line(capsys)
+        assert needle in line and capsys.readouterr().out == ""
+
+
+def test_benchmark_takes_an_artifact_directory(artifacts, tmp_path, capsys):
+    out = tmp_path / "study"
+    planner_dir = str(artifacts["benchmark-2"])
+    argv = ["benchmark", "--episodes", "20", "--no-figures", "--no-progress", "--out", str(out)]
+    policies = ["--policies", "benchmark-2", planner_dir, f"{planner_dir}@mobility"]
+    assert main([*argv, *policies]) == 0
+    summary = json.loads((out / "summary.json").read_text())["policies"]
+    assert list(summary) == ["benchmark-2", planner_dir, f"{planner_dir}@mobility"]
+    assert [summary[p]["profile"] for p in summary] == ["comfort", "comfort", "mobility"]
+    same = ("mean_abs_sx_error", "peak_lateral_accel")
+    assert all(summary[planner_dir][k] == summary["benchmark-2"][k] for k in same)
+    capsys.readouterr()
+    gone = tmp_path / "gone"
+    assert main([*argv[:-1], str(tmp_path / "o2"), "--policies", str(gone)]) == 2
+    assert f"--policies: no artifact directory at '{gone}'" in _one_error_line(capsys)
+    assert not (tmp_path / "o2").exists()
+
+
+@pytest.mark.slow
+def test_benchmark_takes_an_agent_directory_in_workers_too(artifacts, tmp_path, capsys):
+    agent = str(artifacts["sb3-comfort"])
+    argv = ["benchmark", "--episodes", "40", "--shard-episodes", "20", "--no-figures",
+            "--no-progress", "--policies", "sb3-comfort", agent]  # fmt: skip
+    assert main([*argv, "--out", str(tmp_path / "one")]) == 0
+    assert main([*argv, "--workers", "2", "--out", str(tmp_path / "two")]) == 0
+    one, two = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("one", "two"))
+    assert one == two and one["policies"][agent]["profile"] == "comfort"
+    assert (
+        one["policies"][agent]["mean_abs_sx_error"]
+        == (one["policies"]["sb3-comfort"]["mean_abs_sx_error"])
+    )
+
+
+@pytest.mark.slow
+def test_render_takes_an_artifact_directory(artifacts, tmp_path, capsys):
+    pytest.importorskip("highway_env")
+    pytest.importorskip("pygame")
+    gif = tmp_path / "lc.gif"
+    assert main(["render", "--policy", str(artifacts["benchmark-2"]), "--seed", "4",
+                 "--out", str(gif)]) == 0  # fmt: skip
+    text = capsys.readouterr().out
+    assert f"{artifacts['benchmark-2']} (comfort)" in text and gif.read_bytes()[:6] == b"GIF89a"
+    missing = tmp_path / "gone.gif"
+    assert main(["render", "--policy", str(tmp_path / "none"), "--out", str(missing)]) == 2
+    assert "--policy: no artifact directory at" in _one_error_line(capsys)
+    assert not missing.exists()
+
+
+@pytest.mark.slow
+def test_personalize_takes_an_artifact_directory_as_base(artifacts, tmp_path, capsys):
+    import shutil
+
+    from planner.catalog import SHIPPED, load
+    from planner.personalization.synthetic import synthetic_driver
+
+    base = tmp_path / "my base"
+    shutil.copytree(SHIPPED["planner-pcomf"].path, base)
+    data = tmp_path / "driver.csv"
+    synthetic_driver(60, a_lim=0.6, noise_std=1.0, speed_kmh=(80, 120), seed=0).to_csv(data)
+    out = tmp_path / "me"
+    argv = ["personalize", "--data", str(data), "--max-epochs", "5"]
+    assert main([*argv, "--base", str(base), "--out", str(out)]) == 0
+    assert load(out).metadata["personalized_from"] == "planner-pcomf"
+    capsys.readouterr()
+    agent = str(artifacts["sb3-comfort"])
+    assert main([*argv, "--base", agent, "--out", str(tmp_path / "no")]) == 2
+    assert f"--base: '{agent}' is an SB3 agent, not an MLP planner" in _one_error_line(capsys)
+    assert not (tmp_path / "no").exists()

@@ -177,6 +177,12 @@ def _check_parses(argv: list[str]) -> None:
 
         command = cli.commands[args[0]]  # KeyError: not a ray subcommand
         command.make_context(args[0], list(args[1:]))  # click's parse only, nothing runs
+    elif prog == ".venv/bin/mkdocs":  # docs/api.md's `mkdocs build` / `mkdocs serve`
+        pytest.importorskip("mkdocs", reason="the docs extra is not installed")
+        from mkdocs.__main__ import cli as mkdocs_cli
+
+        command = mkdocs_cli.commands[args[0]]  # KeyError: not an mkdocs subcommand
+        command.make_context(args[0], list(args[1:]))  # click's parse only, nothing runs
     elif prog in ("python3", ".venv/bin/pip"):
         pass  # the setup commands, which CI runs from the README
     else:

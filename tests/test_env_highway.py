@@ -26,6 +26,7 @@ from lc_env.scenarios.highway import (  # noqa: E402
 
 
 def _make(**kw):
+    kw.setdefault("traffic", "highway")
     return gym.make("LaneChange-v0", **kw).unwrapped
 
 
@@ -46,10 +47,11 @@ def test_checkers_pass_without_warnings(safety_check):
     _no_warnings(lambda: sb3_check_env(_make(safety_check=safety_check), warn=True))
 
 
-def test_highway_is_the_default_and_reset_info():
+def test_highway_traffic_and_reset_info():
     env = _make()
     obs, info = env.reset(seed=0)
     assert env.traffic == "highway" and info["source"] == "highway"
+    assert gym.make("LaneChange-v0").unwrapped.traffic == "synthetic"  # the default task
     assert env.observation_space.contains(obs)
     assert isinstance(info["resamples"], int) and info["resamples"] >= 0
 
@@ -72,7 +74,7 @@ def test_seeded_reset_reproduces_the_scenario():
 def test_seeded_reset_reproduces_in_another_process():
     code = (
         "import gymnasium as gym;"
-        "env = gym.make('lc_env:LaneChange-v0');"
+        "env = gym.make('lc_env:LaneChange-v0', traffic='highway');"
         "obs, info = env.reset(seed=5);"
         "print(obs.tobytes().hex(), info['resamples'])"
     )
@@ -233,7 +235,7 @@ def test_rgb_array_frame_draws_the_plan():
 
 
 def test_sync_vector_env():
-    envs = gym.make_vec("LaneChange-v0", num_envs=2, vectorization_mode="sync")
+    envs = gym.make_vec("LaneChange-v0", num_envs=2, vectorization_mode="sync", traffic="highway")
     try:
         obs, _ = envs.reset(seed=[3, 4])
         assert obs.shape == (2, 3)

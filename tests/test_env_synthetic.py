@@ -213,13 +213,23 @@ def test_registration_is_idempotent_and_works_without_import():
     lc_env.register_envs()
     lc_env.register_envs()
     assert "LaneChange-v0" in gym.registry
+    # The default task is synthetic traffic: it needs no highway-env.
     code = (
-        "import gymnasium as gym;"
-        "env = gym.make('lc_env:LaneChange-v0', traffic='synthetic');"
-        "print(env.reset(seed=0)[0].shape)"
+        "import sys, gymnasium as gym;"
+        "env = gym.make('lc_env:LaneChange-v0');"
+        "obs, info = env.reset(seed=0);"
+        "print(obs.shape, info['source'], 'highway_env' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "(3,)"
+    assert out.stdout.strip() == "(3,) synthetic False"
+
+
+def test_synthetic_traffic_and_the_si_observation_are_the_defaults():
+    env = LaneChangeEnv()
+    obs, info = env.reset(seed=3)
+    assert env.traffic == "synthetic" and env.observation == "si" and info["source"] == "synthetic"
+    np.testing.assert_array_equal(obs, _env().reset(seed=3)[0])
+    assert gym.make("LaneChange-v0").unwrapped.traffic == "synthetic"
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])

@@ -94,7 +94,10 @@ def test_outputs_and_report(personalized):
         "rejected": 0,
         "rejection_reasons": {},
     }
-    assert report["split"] == {"train": 240, "val": 30, "held_out": 30, "seed": 0}
+    assert report["split"] == {
+        "train": 240, "val": 30, "held_out": 30, "seed": 0, "fitted_on_all": False
+    }  # fmt: skip
+    assert report["small_data"] is None and report["records"]["lane_changes"] == []
     gate = report["gate"]
     assert gate["method"] == "density-ratio" and gate["tau"] == 0.2
     assert gate["baseline_rows"] == 2572  # "all" of the base's baseline validation split
@@ -115,9 +118,9 @@ def test_same_seed_same_planner(driver_csv, personalized, tmp_path):
 
 
 def test_too_few_records_says_how_many_are_needed(tmp_path):
-    few = synthetic_driver(12, seed=1)
+    few = synthetic_driver(4, seed=1)
     n = min_records()
-    with pytest.raises(ValueError, match=f"12 usable lane changes .*needs at least {n} "):
+    with pytest.raises(ValueError, match=f"4 usable lane changes .*needs at least 5 .*or {n} "):
         personalize_from_records(few, tmp_path / "out")
     assert not (tmp_path / "out").exists()
 
@@ -247,13 +250,15 @@ def test_small_data_keeps_five_validation_and_five_held_out_records(tmp_path):
         with pytest.raises(ValueError, match=needle):
             split_sizes(*args)
     res = personalize_from_records(synthetic_driver(30, seed=3), tmp_path / "o", seed=3)
-    assert res.report["split"] | {"seed": 0} == {"train": 20, "val": 5, "held_out": 5, "seed": 0}
+    assert res.report["split"] | {"seed": 0} == {
+        "train": 20, "val": 5, "held_out": 5, "seed": 0, "fitted_on_all": False
+    }  # fmt: skip
     fast = synthetic_scenarios(500, (85, 115), seed=4)
     rule = optimal_sx(fast[:, 0], fast[:, 1], fast[:, 2], RULE)
     assert rmse(res.planner.plan_batch(fast), rule) < 5.0
-    with pytest.raises(ValueError, match="needs at least 18"):
-        personalize_from_records(synthetic_driver(17, seed=3), tmp_path / "p")
-    assert not (tmp_path / "p").exists()
+    # 17 records: too few to split, so fitted on all of them (tests/test_personalize_few.py)
+    few = personalize_from_records(synthetic_driver(17, seed=3), tmp_path / "p", seed=3)
+    assert few.report["split"]["fitted_on_all"] and few.report["small_data"]["n"] == 17
 
 
 def test_the_papers_gate_and_head_remain_options(tmp_path, capsys):

@@ -94,7 +94,7 @@ def _background_result(background, test: str) -> dict:
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 23
+    assert len(SCRIPTS) == 24
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -323,6 +323,19 @@ def test_family_comparison(tmp_path, capsys):
     r = json.loads(out.read_text())
     assert set(r["policies"]["oracle-comfort"]) == {"cubic", "quintic"}
     assert all(0.97 < x <= 1.0 for x in r["oracle_duration_ratio"].values())
+
+
+def test_realism(tmp_path, capsys):
+    pytest.importorskip("commonroad")
+    out = tmp_path / "r.json"
+    assert load_script("realism").main(["--bootstrap", "200", "--json", str(out)]) == 0
+    r = json.loads(out.read_text())["results"]
+    assert r["counts"]["complete"] == len(r["lane_changes"]) == 7
+    assert set(r["implied_limit"]) == {"cubic", "quintic"} and "benchmark-1" in r["policies"]
+    cubic = r["implied_limit"]["cubic"]
+    assert cubic["low_g"] < cubic["g"] < cubic["high_g"]
+    assert r["nearest_profile"]["cubic"] in ("baseline", "comfort", "mobility")
+    assert "| benchmark-2 |" in capsys.readouterr().out
 
 
 def test_quintic_benchmarks(tmp_path, capsys):

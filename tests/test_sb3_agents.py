@@ -217,10 +217,11 @@ def test_evaluate_policy_on_a_planner(request):
         planner = load_pretrained("planner-pcomf")
     else:  # a checkout without the shipped planners
         planner = request.getfixturevalue("tiny_gated")("comfort")
-    env = Monitor(gym.make("LaneChange-v0", profile="comfort"))  # default: highway traffic
+    env = Monitor(gym.make("LaneChange-v0", profile="comfort"))  # default: synthetic traffic
     env.reset(seed=0)
     mean, std = evaluate_policy(planner, env, n_eval_episodes=5)
     assert np.isfinite(mean) and np.isfinite(std)
+    assert env.unwrapped.traffic == "synthetic"
     synthetic = Monitor(gym.make("LaneChange-v0", profile="comfort", traffic="synthetic"))
     rewards, lengths = evaluate_policy(
         planner, synthetic, n_eval_episodes=20, return_episode_rewards=True
@@ -306,8 +307,20 @@ LaneChange-v0:
 ZOO_RUNS = [("sac", None), ("sac", "planner.agents.zoo.sac"), ("td3", "planner.agents.zoo.td3"),
             ("ppo", "planner.agents.zoo.ppo"), ("td3", "yaml")]  # fmt: skip
 """rl_zoo3 runs: (algorithm, configuration). None: rl_zoo3's own "default" hyperparameters on
-raw observations; a module path: shipped in the package, so it works wherever it is installed;
-"yaml": a user's own file, setting a config keyword as a plain mapping."""
+the environment's default task (synthetic traffic, SI observation); a module path: shipped in
+the package, so it works wherever it is installed; "yaml": a user's own file, setting a config
+keyword as a plain mapping."""
+
+ZOO_ENV_KWARGS_RUNS = {
+    "td3-mobility": ["--env-kwargs", "profile:'mobility'", "--log-interval", "40"],
+    "td3-no-profile": ["--env-kwargs", "lane_width:3.2"],
+    "td3-unquoted": ["--env-kwargs", "profile:mobility"],
+}
+"""rl_zoo3 runs of the shipped TD3 module with ``--env-kwargs`` as docs/rl.md writes them (a
+shell's ``profile:"'mobility'"`` is the argument ``profile:'mobility'``), each one's name →
+its extra arguments: the module's env settings survive a replaced ``env_kwargs`` (the scaled
+observation) or are refused when they would not (a left-out profile); an unquoted string is
+rl_zoo3's own NameError; ``--log-interval 40`` writes one table per 40 episodes."""
 
 _ZOO_DRIVER = """\
 import contextlib, json, runpy, sys, traceback
@@ -347,12 +360,15 @@ def _zoo_runs(tmp) -> list:
         argv += ["lc_env", "-n", "120", "--seed", "0", "-f", str(tmp / name)]
         # One torch thread: rl_zoo3's default (all cores) crawls when the machine is busy.
         argv += ["--eval-freq", "-1", "--num-threads", "1"]
-        if conf is None:  # synthetic traffic keeps rl_zoo3's defaults quick
-            argv += ["--env-kwargs", "traffic:'synthetic'"]
-        else:
+        if conf is not None:  # None: the default task (synthetic traffic) keeps it quick
             argv += ["--conf-file", str(tmp / "mine.yml") if conf == "yaml" else conf]
         if algo == "ppo":
             argv += ["--hyperparams", "n_steps:64", "batch_size:64"]
+        runs.append((name, argv))
+    for name, extra in ZOO_ENV_KWARGS_RUNS.items():
+        argv = ["rl_zoo3.train", "--algo", "td3", "--env", "LaneChange-v0", "--gym-packages"]
+        argv += ["lc_env", "-n", "120", "--seed", "0", "-f", str(tmp / name), "--eval-freq"]
+        argv += ["-1", "--num-threads", "1", "--conf-file", "planner.agents.zoo.td3", *extra]
         runs.append((name, argv))
     td3 = tmp / _zoo_name("td3", "planner.agents.zoo.td3")
     enjoy = ["rl_zoo3.enjoy", "--algo", "td3", "--env", "LaneChange-v0", "--gym-packages"]
@@ -367,7 +383,8 @@ def _zoo_started(request, tmp_path_factory):
     train. ``(directory, process)``, or None; the process is killed if still running at the
     module's end."""
     selected = any(
-        getattr(item, "originalname", None) == "test_rl_zoo_trains_with_tiny_budget"
+        getattr(item, "originalname", None)
+        in ("test_rl_zoo_trains_with_tiny_budget", "test_rl_zoo_env_kwargs_keep_the_module_task")
         and item.module is request.module
         for item in request.session.items
     )
@@ -418,6 +435,25 @@ def test_rl_zoo_trains_with_tiny_budget(zoo, algo, conf):
     if conf == "planner.agents.zoo.td3":  # rl_zoo3.enjoy as docs/rl.md runs it
         assert "enjoy" not in failures, failures.get("enjoy")
         assert "Mean reward" in (logs / "enjoy.log").read_text()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl-zoo3 not installed")
+def test_rl_zoo_env_kwargs_keep_the_module_task(zoo):
+    from stable_baselines3 import TD3
+
+    logs, failures = zoo
+    assert "td3-mobility" not in failures, failures.get("td3-mobility")
+    run = next((logs / "td3-mobility").rglob("LaneChange-v0.zip")).parent
+    saved = (run / "LaneChange-v0" / "config.yml").read_text()
+    assert "profile: mobility" in saved and "planner.agents.zoo.ZooSettings" in saved
+    # The replaced env_kwargs named no observation: the module's scaled one survived.
+    model = TD3.load(run / "LaneChange-v0.zip", device="cpu")
+    assert model.observation_space == gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
+    # --log-interval 40: one table per 40 episodes (120 steps of one-step episodes).
+    assert (logs / "td3-mobility.log").read_text().count("| time/") == 3
+    assert "profile:\"'comfort'\"" in failures.get("td3-no-profile", "")
+    assert "NameError" in failures.get("td3-unquoted", "")
 
 
 @pytest.mark.parametrize(

@@ -23,7 +23,9 @@ def _vec(n, **kw):
 def test_make_vec_gives_the_native_env_with_batched_spaces():
     venv = _vec(6, profile="comfort")
     assert isinstance(venv, LaneChangeVectorEnv) and venv.num_envs == 6
-    assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP  # as SyncVectorEnv's
+    default = gym.make_vec("LaneChange-v0", num_envs=2)  # no mode, no traffic: the native env
+    assert isinstance(default, LaneChangeVectorEnv) and default.traffic == "synthetic"
     single = LaneChangeEnv(traffic="synthetic")
     assert venv.single_observation_space == single.observation_space
     assert venv.single_action_space == single.action_space
@@ -40,7 +42,7 @@ def test_same_seed_same_episodes_as_single_envs_under_the_seed_plus_i_rule(obser
     kw = {"traffic": "synthetic", "profile": "comfort", "observation": observation,
           "reward_config": {"excess_weight": 3.0}}  # fmt: skip
     n = 5
-    venv = _vec(n, **{k: v for k, v in kw.items() if k != "traffic"})
+    venv = _vec(n, autoreset_mode="SAME_STEP", **{k: v for k, v in kw.items() if k != "traffic"})
     singles = [gym.make("lc_env:LaneChange-v0", **kw).unwrapped for _ in range(n)]
     obs, info = venv.reset(seed=11)
     first = [e.reset(seed=11 + i) for i, e in enumerate(singles)]
@@ -69,10 +71,14 @@ def test_vector_spec_survives_a_json_round_trip():
 
     from lc_env.scoring import RewardConfig
 
-    venv = _vec(3, reward_config=RewardConfig(excess_weight=3.0))
+    venv = _vec(3, reward_config=RewardConfig(excess_weight=3.0),
+                autoreset_mode=AutoresetMode.SAME_STEP)  # fmt: skip
     spec = EnvSpec.from_json(venv.spec.to_json())
     assert spec.kwargs["reward_config"] == {"excess_weight": 3.0, "collision_penalty": 50.0}
-    assert spec.kwargs["num_envs"] == 3
+    assert spec.kwargs["num_envs"] == 3 and spec.kwargs["autoreset_mode"] == "SAME_STEP"
+    again = gym.make_vec(spec)
+    assert isinstance(again, LaneChangeVectorEnv) and again.num_envs == 3
+    assert again.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
 
 
 def test_seeding_is_reproducible_and_takes_a_seed_list():
@@ -108,19 +114,20 @@ def test_bad_actions_and_order_are_refused():
         venv.step(np.zeros((2, 1)))
     with pytest.raises(ValueError, match="actions must be finite"):
         venv.step(np.array([[0.0], [np.nan], [0.0]]))
-    with pytest.raises(ValueError, match="no reset options"):
+    with pytest.raises(ValueError, match="no reset option but 'reset_mask'"):
         venv.reset(options={"scenario": [20.0, 10.0, 100.0]})
 
 
 def test_gymnasium_vector_wrappers_work_on_it():
+    # Every mode and the other wrappers: tests/test_vector_autoreset.py.
     from gymnasium.wrappers.vector import DictInfoToList, RecordEpisodeStatistics
 
-    venv = RecordEpisodeStatistics(_vec(4))
+    venv = RecordEpisodeStatistics(_vec(4, autoreset_mode=AutoresetMode.SAME_STEP))
     venv.reset(seed=0)
     _, reward, *_, info = venv.step(np.zeros((4, 1), np.float32))
     np.testing.assert_allclose(info["episode"]["r"], reward)
     assert (info["episode"]["l"] == 1).all()
-    listed = DictInfoToList(_vec(2))
+    listed = DictInfoToList(_vec(2, autoreset_mode=AutoresetMode.SAME_STEP))
     listed.reset(seed=0)
     infos = listed.step(np.zeros((2, 1), np.float32))[-1]
     assert len(infos) == 2 and "sx" in infos[0]["final_info"]

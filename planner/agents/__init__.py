@@ -11,7 +11,8 @@
   (``lc-planner train-agent``).
 
 The names below load their module (and torch and Stable-Baselines3 with it) on first use, so
-importing this package, or :mod:`planner.agents.config`, stays cheap. ``ObservationAffine``
+importing this package, or :mod:`planner.agents.config`, stays cheap; so does reaching it as
+``planner.agents`` after a plain ``import planner`` (a lazy attribute of :mod:`planner`). ``ObservationAffine``
 must stay reachable as ``planner.agents.ObservationAffine``: a ``model.zip`` that SB3's own
 ``save`` writes names it by that path in its pickled ``policy_kwargs`` (see
 :mod:`planner.agents.policy`).

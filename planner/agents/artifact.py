@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from lc_env.profiles import PROFILES
 from planner.agents.config import MAX_LAYER_WIDTH, MAX_LAYERS
 from planner.agents.policy import algorithm_class
 from planner.io import (
@@ -413,7 +414,8 @@ def load_agent(path: str | os.PathLike[str]) -> Any:
     ``plan_batch`` like a planner. It is rebuilt from the stored architecture and weights for
     prediction: its training state is not stored (SB3's default hyperparameters, a fresh
     optimiser, a one-transition replay buffer), so to train further, build a model as
-    :func:`planner.agents.train` does and load ``model.policy.state_dict()`` into it.
+    :func:`planner.agents.train` does and load ``model.policy.state_dict()`` into it. Its
+    ``lc_profile`` is the profile ``agent.json`` says it serves.
     """
     import torch as th
 
@@ -461,6 +463,8 @@ def load_agent(path: str | os.PathLike[str]) -> Any:
         model.policy.load_state_dict({k: th.from_numpy(v.copy()) for k, v in tensors.items()})
         model.policy.set_training_mode(False)
     model.lc_name = str(meta["metadata"].get("name") or p.name)
+    # The profile it serves (planner.catalog.served_profile: the study scores it against that).
+    model.lc_profile = meta["profile"] if meta.get("profile") in PROFILES else None
     return model
 
 
@@ -492,7 +496,6 @@ def import_sb3_zip_executing_its_code(
     Observation statistics kept outside the zip (RL Zoo's ``vecnormalize.pkl``) are not carried
     over: fold them into the policy first (:func:`planner.agents.fold_vecnormalize`).
     """
-    from lc_env.profiles import PROFILES
     from lc_env.validation import require_choice
 
     require_choice("profile", profile, tuple(PROFILES))

@@ -204,6 +204,12 @@ class Args:
         """The profile's peak lateral-acceleration limit, m/s²."""
         return profile_limit(self.profile)
 
+    def env_kwargs(self) -> dict[str, Any]:
+        """The ``LaneChange-v0`` keywords of the run's training and evaluation environments.
+        Everything else is the environment's default, the SI observation included: the
+        policy's first layer maps it onto [-1, 1] (``obs_norm``)."""
+        return {"traffic": self.traffic, "profile": self.profile, "lane_width": self.lane_width}
+
     def to_dict(self) -> dict[str, Any]:
         return {**dataclasses.asdict(self), "net_arch": list(self.net_arch)}
 

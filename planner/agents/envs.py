@@ -11,6 +11,11 @@ Four back ends (``make_training_env(..., vec_env=...)``):
   scenarios cost little more than one; adapted by :class:`GymnasiumVecEnv` and wrapped in SB3's
   ``VecMonitor`` for the ``Monitor``-style episode statistics (:func:`make_native_vec_env`).
 
+SB3 resets a sub-environment in the step that ends its episode, which is Gymnasium's
+``AutoresetMode.SAME_STEP``; both Gymnasium back ends ask for it explicitly (the native env's
+and ``SyncVectorEnv``'s default is ``NEXT_STEP``, whose reset-only steps SB3 would take for
+transitions).
+
 Sub-processes find the environment through the id ``"lc_env:LaneChange-v0"``, which makes
 Gymnasium import ``lc_env`` (and so register the environment) in every worker.
 """
@@ -75,8 +80,9 @@ class GymnasiumVecEnv(VecEnv):
 
     SB3 expects the sub-environment to be reset in the step that ends its episode, with the
     last observation in ``info["terminal_observation"]``; Gymnasium's same-step autoreset does
-    exactly that and returns it as ``info["final_obs"]`` (the default next-step mode would
-    spend every other step of this one-step environment on a reset, so it is refused).
+    exactly that and returns it as ``info["final_obs"]``. The other modes are refused: the
+    default next-step mode would spend every other step of this one-step environment on a
+    reset-only transition, which SB3 would learn from as if it were real.
 
     Args:
         venv: the Gymnasium vector environment.
@@ -88,8 +94,9 @@ class GymnasiumVecEnv(VecEnv):
         mode = venv.metadata.get("autoreset_mode")
         if mode != AutoresetMode.SAME_STEP:
             raise ValueError(
-                "venv must use autoreset_mode=AutoresetMode.SAME_STEP "
-                f"(vector_kwargs={{'autoreset_mode': AutoresetMode.SAME_STEP}}), got {mode!r}"
+                "venv must use autoreset_mode=AutoresetMode.SAME_STEP (the native env: "
+                "gym.make_vec(..., autoreset_mode='SAME_STEP'); sync or async: "
+                f"vector_kwargs={{'autoreset_mode': AutoresetMode.SAME_STEP}}), got {mode!r}"
             )
         # Set before VecEnv.__init__, which queries render_mode through get_attr.
         self.venv = venv
@@ -171,10 +178,15 @@ def make_gym_vec_env(
 def make_native_vec_env(n_envs: int, env_kwargs: dict[str, Any]) -> VecEnv:
     """The native numpy vector env of ``n_envs`` synthetic scenarios as an SB3 ``VecEnv``, with
     ``VecMonitor`` episode statistics (``info["episode"]``: return ``r``, length ``l``, time
-    ``t``). ``env_kwargs`` are ``LaneChangeEnv``'s keywords; ``traffic`` must be synthetic."""
+    ``t``), in same-step autoreset (what SB3 needs). ``env_kwargs`` are ``LaneChangeEnv``'s
+    keywords; ``traffic`` must be synthetic."""
     kwargs = {"traffic": "synthetic", **env_kwargs}
     venv = gym.make_vec(
-        ENV_SPEC, num_envs=n_envs, vectorization_mode="vector_entry_point", **kwargs
+        ENV_SPEC,
+        num_envs=n_envs,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=AutoresetMode.SAME_STEP,
+        **kwargs,
     )
     return VecMonitor(GymnasiumVecEnv(venv))
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from lc_env.actions import sx_from_predict
 from lc_env.extras import requires
-from lc_env.observation import is_scaled, observation_to_si, scale_observation
+from lc_env.observation import OBSERVATIONS, is_scaled, observation_to_si, scale_observation
 from lc_env.validation import require_choice
 from planner.agents.config import ALGORITHMS
 from planner.inference import validate_inputs
@@ -68,8 +68,7 @@ def _as_model_observation(model: Any, observation: Any) -> Any:
         return observation  # not a lane-change observation: SB3 reports the problem
     if not np.isfinite(obs).all():
         return observation
-    space = model.observation_space
-    model_scaled = bool(np.all(space.low >= -1.0) and np.all(space.high <= 1.0))
+    model_scaled = _space_kind(model.observation_space) == "scaled"
     try:
         obs_scaled = is_scaled(obs.reshape(-1, 3))
     except ValueError:
@@ -81,6 +80,12 @@ def _as_model_observation(model: Any, observation: Any) -> Any:
     return out.reshape(obs.shape).astype(np.float32)
 
 
+def _space_kind(space: Any) -> str:
+    """``"scaled"`` for an observation space inside [-1, 1], else ``"si"`` (the rule
+    :func:`_as_model_observation` converts by)."""
+    return "scaled" if bool(np.all(space.low >= -1.0) and np.all(space.high <= 1.0)) else "si"
+
+
 _Algorithm = TypeVar("_Algorithm", bound="BaseAlgorithm")
 
 
@@ -88,10 +93,14 @@ def _lane_change_policy(base: type[_Algorithm]) -> type[_Algorithm]:
     """``base`` (an SB3 algorithm) as a lane-change policy.
 
     - ``predict`` defaults to ``deterministic=True``, the project's policy convention
-      (DESIGN.md); SB3's own default, ``False``, would sample the exploration noise (for SAC
-      about ±0.1 in action units, ~10 m of S_x).
+      (DESIGN.md); SB3's own default, ``False``, would sample SAC's and PPO's stochastic
+      policies (for SAC about ±0.1 in action units, ~10 m of S_x). TD3's ``predict`` is
+      deterministic either way: SB3's TD3 policy ignores ``deterministic``, and its exploration
+      noise is added by the training loop, not by ``predict``.
     - ``plan(speed, sx_min, sx_max)`` and ``plan_batch(X)`` give S_x in metres through the
       environment's action map; ``name`` is the agent's name from its artifact.
+    - ``observations`` says which ``LaneChange-v0`` observations ``predict`` takes (both;
+      :func:`planner.evaluation.yardstick.yardstick_metrics` reads it).
 
     Nothing else changes: the class is the SB3 algorithm, saves and loads SB3's format, and
     passes ``isinstance(model, stable_baselines3.TD3)``.
@@ -123,7 +132,13 @@ def _lane_change_policy(base: type[_Algorithm]) -> type[_Algorithm]:
         return str(getattr(self, "lc_name", None) or type(self).__name__)
 
     def excluded(self: Any) -> list[str]:
-        return [*base._excluded_save_params(self), "lc_name"]
+        return [*base._excluded_save_params(self), "lc_name", "lc_profile"]
+
+    def observations(self: Any) -> tuple[str, ...]:
+        if getattr(self, "_vec_normalize_env", None) is not None:
+            # Behind VecNormalize, predict passes observations on as they are (its own).
+            return (_space_kind(self.observation_space),)
+        return OBSERVATIONS
 
     predict.__doc__ = base.predict.__doc__
     namespace = {
@@ -131,6 +146,12 @@ def _lane_change_policy(base: type[_Algorithm]) -> type[_Algorithm]:
         "plan": plan,
         "plan_batch": plan_batch,
         "name": property(name, doc="The agent's name (``sb3-<profile>`` for the shipped ones)."),
+        "observations": property(
+            observations,
+            doc="The ``LaneChange-v0`` observations ``predict`` takes (:data:`lc_env.observation."
+            "OBSERVATIONS`): both, each converted to the kind of ``observation_space``, unless "
+            "the model trains behind ``VecNormalize``.",
+        ),
         "_excluded_save_params": excluded,
         "__module__": _PUBLIC_MODULE,
     }

@@ -191,7 +191,7 @@ def train(args: Args, name: str | None = None) -> TrainResult:
     _check_optional_packages(args)
     torch.set_num_threads(args.threads)
     name = name or f"sb3-{args.profile}"
-    env_kwargs = {"traffic": args.traffic, "profile": args.profile, "lane_width": args.lane_width}
+    env_kwargs = args.env_kwargs()
     if args.out is not None:  # held from here: a second run fails at once, not after training
         claim_output("--out", args.out, "dir", "agent")
     try:

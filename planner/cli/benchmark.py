@@ -26,8 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Run every policy on the same seeded scenarios and write per-episode records, a "
             "summary (printed, Markdown, JSON) and figures under --out. Policies: "
             + ", ".join(Args().policies)
-            + " (SB3 agents are skipped when absent), or module:attribute[@profile] for any "
-            "object with SB3's predict()."
+            + " (SB3 agents are skipped when absent), an artifact directory (a planner's or "
+            "an SB3 agent's, DIR[@profile]), or module:attribute[@profile] for any object with "
+            "SB3's predict()."
         ),
     )
     add_arguments(p, Args)

@@ -10,6 +10,7 @@ from typing import Any
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.validation import require_choice
 from planner.arguments import add_arguments, arg, from_namespace
+from planner.personalization.commonroad import CommonRoadExtractionConfig
 from planner.personalization.highd import ExtractionConfig
 from planner.personalization.options import (
     DATA_FORMATS,
@@ -47,18 +48,20 @@ class Args:
     runs.
 
     Attributes:
-        data: CSV file(s) or highD recording(s) (``NN_tracks.csv``, a prefix or a directory),
-            each once (one file given twice, however spelt, is refused).
+        data: CSV file(s), highD recording(s) (``NN_tracks.csv``, a prefix or a directory) or
+            CommonRoad scenario(s) (``.xml``, ``.xml.gz`` or a directory), each once (one file
+            given twice, however spelt, is refused).
         out: output directory (replaced atomically).
         base: shipped planner name or planner directory to personalize.
-        data_format: ``"csv"`` or ``"highd"`` (the ``--format`` flag).
-        driver: keep this driver only (CSV ``driver`` column; highD vehicle id).
+        data_format: ``"csv"``, ``"highd"`` or ``"commonroad"`` (the ``--format`` flag).
+        driver: keep this driver only (CSV ``driver`` column; highD vehicle id; CommonRoad
+            obstacle id).
         time_window: ``(start, end)``: keep records with start <= time <= end (s, or ISO 8601
             for CSV).
         skip_invalid: drop and report invalid rows (highD: vehicles) instead of refusing.
         lane_width: S_y (m) for CSV rows without a ``lane_width``.
         vehicle_class: highD only: tracksMeta classes to keep.
-        out_of_range: highD only: an observed S_x outside the gap-acceptance range
+        out_of_range: highD and CommonRoad: an observed S_x outside the gap-acceptance range
             ``"widen"``s the range or ``"reject"``s the lane change.
         p_head, p_hidden, physics_degree, split: as in PersonalizeConfig.
         max_epochs, patience: training settings (None: TrainConfig's).
@@ -73,7 +76,8 @@ class Args:
 
     data: tuple[str, ...] | None = arg(
         None,
-        "CSV file(s), or highD recording(s): NN_tracks.csv, a prefix or a directory",
+        "CSV file(s); highD recording(s): NN_tracks.csv, a prefix or a directory; "
+        "CommonRoad scenario(s): .xml, .xml.gz or a directory",
         metavar="PATH",
         required=True,
     )
@@ -83,7 +87,9 @@ class Args:
     base: str = arg("planner-pcomf", "shipped planner name or planner directory")
     data_format: str = arg("csv", "input format", choices=DATA_FORMATS, flag="format")
     driver: str | None = arg(
-        None, "keep this driver only (CSV 'driver' column; highD vehicle id)", metavar="ID"
+        None,
+        "keep this driver only (CSV 'driver' column; highD vehicle id; CommonRoad obstacle id)",
+        metavar="ID",
     )
     time_window: tuple[str, str] | None = arg(
         None,
@@ -99,7 +105,7 @@ class Args:
     )
     out_of_range: str = arg(
         "widen",
-        "highD: an observed S_x outside the gap-acceptance range widens the range "
+        "highD, CommonRoad: an observed S_x outside the gap-acceptance range widens the range "
         "or rejects the lane change",
         choices=OUT_OF_RANGE,
     )
@@ -185,11 +191,21 @@ class Args:
 
     def reading(self) -> ReadOptions:
         """How the records are read."""
-        if self.data_format != "highd" and (
-            self.vehicle_class is not None or self.out_of_range != "widen"
-        ):
-            raise ValueError("--vehicle-class and --out-of-range apply to --format highd only")
-        highd = self.data_format == "highd"
+        fmt = self.data_format
+        if fmt != "highd" and self.vehicle_class is not None:
+            raise ValueError("--vehicle-class applies to --format highd only")
+        if fmt == "csv" and self.out_of_range != "widen":
+            raise ValueError("--out-of-range applies to --format highd and commonroad only")
+        if fmt == "commonroad" and self.skip_invalid:
+            raise ValueError(
+                "--skip-invalid does not apply to --format commonroad (vehicles with a bad "
+                "trajectory are always skipped and reported; a bad file refuses the input)"
+            )
+        extraction: ExtractionConfig | CommonRoadExtractionConfig | None = None
+        if fmt == "highd":
+            extraction = ExtractionConfig(out_of_range=self.out_of_range)
+        elif fmt == "commonroad":
+            extraction = CommonRoadExtractionConfig(out_of_range=self.out_of_range)
         return ReadOptions(
             data_format=self.data_format,
             driver=self.driver,
@@ -197,7 +213,7 @@ class Args:
             skip_invalid=self.skip_invalid,
             lane_width=self.lane_width,
             vehicle_classes=None if self.vehicle_class is None else list(self.vehicle_class),
-            extraction=ExtractionConfig(out_of_range=self.out_of_range) if highd else None,
+            extraction=extraction,
         )
 
     def train_config(self) -> TrainConfig:
@@ -210,7 +226,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add ``personalize`` and its flags (:class:`Args`) to the subcommands ``sub``."""
     p = sub.add_parser(
         "personalize",
-        help="personalize a planner from a driver's recorded lane changes (CSV or highD)",
+        help="personalize a planner from a driver's recorded lane changes (CSV, highD or "
+        "CommonRoad)",
         description=(
             "Train a new P head on a driver's recorded lane changes on top of a shipped planner's "
             "backbone and B head (kept unchanged), fit the gate and tau, and write the planner "
@@ -265,12 +282,21 @@ def _print_summary(report: dict, out_dir: Any) -> None:
         f"records: {rec['read']} read, {rec['unselected']} not selected, "
         f"{rec['rejected']} rejected, {rec['used']} used" + (f" ({reasons})" if reasons else "")
     )
-    ho = report["held_out"]
-    print(
-        f"held-out RMSE vs observed S_x ({ho['gated']['n']} lane changes): "
-        f"P head {ho['P']['rmse']:.2f} m, B head {ho['B']['rmse']:.2f} m, "
-        f"gated {ho['gated']['rmse']:.2f} m (P head used on {ho['gated']['p_share']:.0%})"
-    )
+    ho, sd = report["held_out"], report.get("small_data")
+    if sd:
+        loo, lim = sd["leave_one_out"], sd["limit"]
+        print(
+            f"{sd['n']} records (< {sd['needed_for_split']}): fitted on all, degree "
+            f"{sd['degree']}; leave-one-out RMSE vs observed S_x: P head {loo['P']['rmse']:.2f} m, "
+            f"B head {loo['B']['rmse']:.2f} m; implied limit {lim['limit_g']:.3f} g "
+            f"(95 % interval {lim['low_g']:.3f}-{lim['high_g']:.3f} g)"
+        )
+    else:
+        print(
+            f"held-out RMSE vs observed S_x ({ho['gated']['n']} lane changes): "
+            f"P head {ho['P']['rmse']:.2f} m, B head {ho['B']['rmse']:.2f} m, "
+            f"gated {ho['gated']['rmse']:.2f} m (P head used on {ho['gated']['p_share']:.0%})"
+        )
     print(f"{report['gate']['method']} gate, tau = {report['gate']['tau']:.2f}")
     limits = report["p_head"].get("accel_limit_g")
     if limits:
@@ -289,12 +315,15 @@ def _print_summary(report: dict, out_dir: Any) -> None:
 
 def run(ns: argparse.Namespace) -> int:
     """Personalize the base planner from the records; write the planner and its report."""
+    from planner.catalog import resolve_planner
     from planner.io import claim_output
     from planner.personalization.workflow import personalize_from_records
 
     args = from_namespace(Args, ns)
     config, reading = args.personalize_config(), args.reading()
     gate_config, train_config = _gate_config(args), args.train_config()
+    # The one resolver (name or artifact directory), told by its flag before any record is read.
+    resolve_planner(args.base, "--base")
     claim_output("--out", args.out, "dir", "personalize")  # held until the command ends
     assert args.data is not None and args.out is not None  # required; Args checked them
     res = personalize_from_records(

@@ -31,14 +31,20 @@ class Args:
         speed_kmh: ego speed at the start, km/h (default: paper §IV.D.2's representative case).
         sx_min, sx_max: the feasible range of the longitudinal length S_x, m.
         lane_width: lateral displacement S_y, m.
-        model: ``"oracle"`` (every profile's optimum), a planner name or a planner directory.
+        model: ``"oracle"`` (every profile's optimum), or a shipped or registered model name
+            or an artifact directory, a planner's or an SB3 agent's
+            (:func:`planner.catalog.resolve`).
     """
 
     speed_kmh: float = arg(REPRESENTATIVE_SPEED_KMH, "ego speed at the start, km/h")
     sx_min: float = arg(_SX_MIN, "shortest feasible longitudinal length, m")
     sx_max: float = arg(_SX_MAX, "longest feasible longitudinal length, m")
     lane_width: float = arg(DEFAULT_LANE_WIDTH, "lateral displacement S_y, m")
-    model: str = arg("oracle", "'oracle' (all profiles), or a planner name or path")
+    model: str = arg(
+        "oracle",
+        "'oracle' (all profiles), or a model name or artifact directory",
+        metavar="NAME|DIR",
+    )
 
     def __post_init__(self) -> None:
         require_positive("--speed-kmh", self.speed_kmh)
@@ -70,18 +76,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _load_model(model: str) -> Policy:
-    from pathlib import Path
+    """The model ``--model`` names, through the one resolver (a planner loads numpy only)."""
+    from planner.catalog import resolve
 
-    from planner.catalog import available_pretrained, load, load_pretrained
-
-    if model in available_pretrained():
-        return load_pretrained(model)
-    if Path(model).exists():
-        return load(model)
-    raise ValueError(
-        f"--model: unknown model {model!r}; give oracle, a path to a saved planner, or one of "
-        f"{', '.join(available_pretrained())}"
-    )
+    return resolve(model, "--model", also=("oracle",))
 
 
 def run(ns: argparse.Namespace) -> int:
@@ -91,16 +89,16 @@ def run(ns: argparse.Namespace) -> int:
     args = from_namespace(Args, ns)
     speed = args.speed
     case = (speed, args.sx_min, args.sx_max, args.lane_width)
+    if args.model == "oracle":
+        rows = oracle_decisions(*case)
+    else:  # resolved before anything is printed: a bad --model prints its error line only
+        model = _load_model(args.model)
+        name = args.model if len(args.model) < 18 else str(model.name)
+        rows = [model_decision(model, name, *case)]
     print(
         f"scenario: V_s = {args.speed_kmh:.2f} km/h ({speed:.3f} m/s), "
         f"S_x in [{args.sx_min:.2f}, {args.sx_max:.2f}] m, S_y = {args.lane_width:.2f} m"
     )
-    if args.model == "oracle":
-        rows = oracle_decisions(*case)
-    else:
-        model = _load_model(args.model)
-        name = args.model if len(args.model) < 18 else str(model.name)
-        rows = [model_decision(model, name, *case)]
     print(f"{'policy':<18}{'a_lim m/s2':>11}{'S_x m':>10}{'T s':>8}{'peak |a_y| m/s2':>17}  note")
     for r in rows:
         limit = "-" if r.a_lim is None else f"{r.a_lim:.3f}"

@@ -16,14 +16,20 @@ class Args:
     """The flags of ``lc-planner render``; validated on construction (messages name the flags).
 
     Attributes:
-        policy: the policy choosing S_x, named as in ``lc-planner benchmark --policies``.
+        policy: the policy choosing S_x, named as in ``lc-planner benchmark --policies``: a
+            policy name, an artifact directory (a planner's or an SB3 agent's) or
+            ``module:attribute`` (:func:`planner.evaluation.policies.make_policy`).
         seed: the scenario's reset seed.
         out: the GIF file to write (``.gif``).
         fps: GIF frames per second, in [1, 100]; the closed loop steps at 5 Hz.
         lane_width: lateral displacement S_y, m.
     """
 
-    policy: str = arg("planner-pcomf", "policy name as in `lc-planner benchmark --policies`")
+    policy: str = arg(
+        "planner-pcomf",
+        "policy name or artifact directory, as in `lc-planner benchmark --policies`",
+        metavar="NAME|DIR",
+    )
     seed: int = arg(0, "scenario reset seed")
     out: str | None = arg(None, "the GIF file to write", required=True)
     fps: float = arg(

@@ -51,7 +51,9 @@ DEFAULT_POLICIES = (
 
 def own_profile(name: str) -> str | None:
     """The profile the named policy serves (its reward and regret are measured against it), or
-    None for a name that is neither an oracle, a trivial policy nor a shipped model."""
+    None for a name that is neither an oracle, a trivial policy nor a shipped model (an
+    artifact directory's is read from the artifact when it loads:
+    :func:`planner.catalog.served_profile`)."""
     if name in ORACLES:
         return name.removeprefix("oracle-")
     if name in TRIVIAL:
@@ -92,7 +94,9 @@ class StudyArgs:
         episodes: number of scenarios (paper: 10,000).
         traffic: ``"synthetic"`` (paper's Monte Carlo setting) or ``"highway"``.
         seed: seeds the episode seeds.
-        policies: policy names or ``module:attribute[@profile]`` specs.
+        policies: policy names, artifact directories (a planner's or an SB3 agent's, through
+            :func:`planner.catalog.resolve`) or ``module:attribute`` specs, each optionally
+            ``@profile`` (:func:`planner.evaluation.policies.make_policy`).
         out: output directory.
         lane_width: S_y, m.
         safety_check: highway collision check, ``"predict"`` or ``"simulate"``.
@@ -128,7 +132,10 @@ class StudyArgs:
     )
     seed: int = arg(0, "seed of the episode seeds")
     policies: tuple[str, ...] = arg(
-        DEFAULT_POLICIES, "policies to compare (default: all)", metavar="POLICY"
+        DEFAULT_POLICIES,
+        "policies to compare: names, artifact directories or module:attribute, each optionally "
+        "@profile (default: all)",
+        metavar="POLICY",
     )
     out: str = arg("results/benchmark", "output directory")
     lane_width: float = arg(DEFAULT_LANE_WIDTH, "S_y, m")

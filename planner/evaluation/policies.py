@@ -6,29 +6,39 @@ observation.
 
 Policy names (DESIGN.md): ``oracle-baseline``, ``oracle-comfort``, ``oracle-mobility``, the
 trivial ``always-longest`` (S_x,max, scored against comfort) and ``always-shortest`` (S_x,min,
-against mobility; ``always-longest@baseline`` scores it against another profile), and every
-shipped model of :data:`planner.catalog.SHIPPED` (``benchmark-1..3``, ``planner-pcomf``,
-``planner-pmobi``, ``planner-pcomf-plus``, ``planner-pmobi-plus``, ``sb3-<profile>``), each scored
-against the profile it serves (:func:`own_profile`). Anything else of the form
-``module:attribute[@profile]`` is imported (and, opt-in with the ``commonroad`` extra, the
-CommonRoad reactive planner: ``commonroad-reactive`` and ``commonroad-reactive-<profile>``,
-:mod:`planner.evaluation.commonroad_reactive`): the attribute is an object with SB3's
-``predict(observation, state=None, episode_start=None, deterministic=True)``, or a class or
-zero-argument factory returning one; ``@profile`` names the profile its regret is measured
-against (default ``baseline``).
+against mobility; ``always-longest@baseline`` scores it against another profile), and (opt-in
+with the ``commonroad`` extra) the CommonRoad reactive planner, ``commonroad-reactive`` and
+``commonroad-reactive-<profile>`` (:mod:`planner.evaluation.commonroad_reactive`). Every other
+spec is ``TARGET[@profile]``, TARGET one of:
+
+- a model, through the one resolver :func:`planner.catalog.resolve`: a shipped or registered
+  name (:data:`planner.catalog.SHIPPED`: ``benchmark-1..3``, ``planner-pcomf``,
+  ``planner-pmobi``, ``planner-pcomf-plus``, ``planner-pmobi-plus``, ``sb3-<profile>``) or an
+  artifact directory (a planner's, or an SB3 agent's safetensors + JSON; never a pickled
+  ``model.zip``). It is scored against the profile it serves
+  (:func:`planner.catalog.served_profile`: the catalog's, else what its artifact records, else
+  ``baseline``);
+- ``module:attribute``, imported: an object with SB3's ``predict(observation, state=None,
+  episode_start=None, deterministic=True)``, or a class or zero-argument factory returning one,
+  scored against ``baseline``.
+
+``@profile`` scores it against another profile. :func:`make_policy` is the only place a spec
+is read; the study (in its own process and in every worker) and ``lc-planner render`` call it.
 """
 
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from lc_env.actions import action_to_sx
 from lc_env.gap_acceptance import SurroundingVehicles
+from lc_env.observation import to_observation
 from lc_env.profiles import PROFILES, profile_limit
-from planner.catalog import SHIPPED, load_pretrained
+from planner.catalog import available_pretrained, resolve, served_profile
 from planner.evaluation.commonroad_reactive import ReactivePolicy
 from planner.evaluation.config import (
     DEFAULT_POLICIES,
@@ -38,6 +48,7 @@ from planner.evaluation.config import (
     own_profile,
 )
 from planner.evaluation.policy_base import Choice, Policy
+from planner.evaluation.yardstick import policy_observation
 from planner.oracle import optimal_sx
 
 __all__ = [
@@ -99,17 +110,23 @@ class PlannerPolicy(Policy):
 class PredictPolicy(Policy):
     """Anything with SB3's ``predict``: actions in [-1, 1] mapped onto the range.
 
-    Observations are passed as float32 (N, 3), as a vectorised ``LaneChange-v0`` gives them;
-    actions outside [-1, 1] are clipped like the environment does, and counted as clamped.
+    Observations are passed as float32 (N, 3), as a vectorised ``LaneChange-v0`` gives them, of
+    the kind the model declares (:func:`planner.evaluation.yardstick.policy_observation`: an SB3
+    model trained on ``observation="scaled"`` gets the scaled one), SI for a model that declares
+    none; actions outside [-1, 1] are clipped like the environment does, and counted as clamped.
     """
 
     def __init__(self, name: str, model: Any, profile: str) -> None:
         if not callable(getattr(model, "predict", None)):
             raise ValueError(f"policy {name!r}: object has no predict() method")
         self.name, self.profile, self.model = name, profile, model
+        try:
+            self.observation = policy_observation(model) or "si"
+        except ValueError as exc:  # a space that is neither of LaneChange-v0's observations
+            raise ValueError(f"policy {name!r}: {str(exc).removeprefix('policy: ')}") from None
 
     def choose(self, X: np.ndarray, vehicles: list[SurroundingVehicles] | None = None) -> Choice:
-        obs = X.astype(np.float32)
+        obs = to_observation(X, self.observation)
         action, _ = self.model.predict(obs, deterministic=True)
         a = np.asarray(action, dtype=np.float64).reshape(len(X), -1)[:, 0]
         if not np.isfinite(a).all():
@@ -166,38 +183,53 @@ def _import_object(path: str, argument: str) -> Any:
     return obj
 
 
+def _split_profile(spec: str, argument: str) -> tuple[str, str | None]:
+    """``TARGET@profile`` → (TARGET, profile), the profile checked; a spec that is itself a
+    name or an existing path is TARGET whole (a directory may have an ``@`` in its name)."""
+    if spec in available_pretrained() or Path(spec).exists():
+        return spec, None
+    target, at, profile = spec.rpartition("@")
+    if not at:
+        return spec, None
+    if profile not in PROFILES:
+        raise ValueError(f"{argument}: {spec!r}: profile must be one of {', '.join(PROFILES)}")
+    return target, profile
+
+
+_STUDY_NAMES = (*ORACLES, *TRIVIAL, *REACTIVE_POLICIES)
+
+
+def _model(target: str, argument: str) -> tuple[Any, str | None]:
+    """The model TARGET names and the profile it serves (None: not known): a name or an
+    artifact directory through :func:`planner.catalog.resolve`, else ``module:attribute``."""
+    if ":" in target and target not in available_pretrained() and not Path(target).exists():
+        return _import_object(target, argument), None
+    model = resolve(target, argument, also=_STUDY_NAMES, other=("module:attribute[@profile]",))
+    return model, served_profile(model, target)
+
+
 def make_policy(
     spec: str, lane_width: float, argument: str = "--policies", family: str = "cubic"
 ) -> Policy:
     """Build the policy named by ``spec`` (see the module notes); an oracle is the optimum of
     the trajectory ``family`` (a learned policy plans the S_x it was trained to).
 
-    ``argument`` is the option named in error messages. Raises ``ValueError`` for an unknown
-    name or profile, :class:`planner.catalog.ModelNotInstalled` (a ``LookupError``) when a
-    shipped model is not installed (the study skips the optional SB3 agents then), and
-    ``LookupError`` when an optional extra a policy needs (``commonroad``) is not installed.
+    ``argument`` is the option named in error messages. Raises ``ValueError`` for a bad
+    profile or a ``module:attribute`` that gives no policy, :class:`planner.catalog.UnknownModel`
+    (a ``ValueError``) for a spec that is no name, path or ``module:attribute``,
+    :class:`planner.catalog.ModelNotInstalled` (a ``LookupError``) when a shipped model is not
+    installed (the study skips the optional SB3 agents then), and ``LookupError`` when an
+    optional extra a policy needs (``commonroad``) is not installed.
     """
     if spec in ORACLES:
-        return OraclePolicy(spec.removeprefix("oracle-"), lane_width, family)  # own_profile
+        return OraclePolicy(spec.removeprefix("oracle-"), lane_width, family)
     if spec in REACTIVE_POLICIES:
         return ReactivePolicy(spec, lane_width)  # LookupError with the install hint if absent
-    trivial, at, scored = spec.partition("@")
-    if trivial in TRIVIAL:
-        profile = scored if at else TRIVIAL[trivial]
-        if profile not in PROFILES:
-            raise ValueError(f"{argument}: {spec!r}: profile must be one of {', '.join(PROFILES)}")
-        return RangeEndPolicy(spec, profile)
-    if spec in SHIPPED:
-        model = load_pretrained(spec)  # ModelNotInstalled when absent
-        served = SHIPPED[spec].profile  # own_profile(spec), known to be a str here
-        if hasattr(model, "plan_details"):
-            return PlannerPolicy(spec, model, served)
-        return PredictPolicy(spec, model, served)
-    path, _, profile = spec.partition("@")
-    profile = profile or "baseline"
-    if profile not in PROFILES:
-        raise ValueError(f"{argument}: {spec!r}: profile must be one of {', '.join(PROFILES)}")
-    obj = _import_object(path, argument)
-    if hasattr(obj, "plan_details"):
-        return PlannerPolicy(spec, obj, profile)
-    return PredictPolicy(spec, obj, profile)
+    target, scored = _split_profile(spec, argument)
+    if target in TRIVIAL:
+        return RangeEndPolicy(spec, scored or TRIVIAL[target])
+    model, served = _model(target, argument)
+    profile = scored or served or "baseline"
+    if hasattr(model, "plan_details"):
+        return PlannerPolicy(spec, model, profile)
+    return PredictPolicy(spec, model, profile)

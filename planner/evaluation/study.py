@@ -16,8 +16,9 @@ order, so the outputs are the same wherever the shards ran (``docs/cluster.md``)
 
 Episode ``i`` uses seed ``episode_seeds(seed, n)[i]``; ``env.reset(seed=that)`` reproduces it.
 Policies receive the float64 scenario [V_s, S_x,min, S_x,max] (SB3 agents get it as float32,
-like a vectorised environment's observation). Each policy is scored against *its own* profile
-(:func:`planner.evaluation.policies.own_profile`): reward, S_x* and |S_x − S_x*| use that profile's
+like a vectorised environment's observation, scaled for a model whose ``observation_space`` is
+the scaled one). Each policy is scored against *its own* profile
+(:func:`planner.evaluation.policies.make_policy`): reward, S_x* and |S_x − S_x*| use that profile's
 limit, and the limit-violation rate is reported against all three profiles.
 
 Outputs under ``out`` (the directory is replaced atomically; a failed run leaves the previous one):
@@ -51,7 +52,7 @@ import numpy as np
 import lc_env
 import planner
 from lc_env.extras import requires
-from planner.catalog import SHIPPED, ModelNotInstalled
+from planner.catalog import SHIPPED, ModelNotInstalled, UnknownModel
 from planner.evaluation.config import StudyArgs
 from planner.evaluation.executors import RAY_INSTALL_HINT, processes, ray_tasks, serial
 from planner.evaluation.figures import (
@@ -129,7 +130,9 @@ def _optional(spec: str) -> bool:
 
 
 def _resolve_policies(args: StudyArgs) -> tuple[list[Policy], dict[str, str]]:
-    """The policies to run, and the optional ones left out with the reason. Errors are told
+    """The policies to run, each built from its spec by
+    :func:`~planner.evaluation.policies.make_policy` (names, artifact directories and
+    ``module:attribute`` alike), and the optional ones left out with the reason. Errors are told
     apart by their type: a shipped SB3 agent whose files (:class:`ModelNotInstalled`) or
     libraries (``ImportError``) are absent is skipped; any other policy's is an error."""
     policies, skipped = [], {}
@@ -143,6 +146,8 @@ def _resolve_policies(args: StudyArgs) -> tuple[list[Policy], dict[str, str]]:
                 raise
             else:
                 raise ValueError(f"--policies: {spec}: {exc}") from None
+        except UnknownModel:  # its message names --policies and the spec already
+            raise
         except LookupError as exc:  # an extra a policy needs (commonroad) is not installed
             raise ValueError(f"--policies: {spec}: {exc}") from None
     if not policies:

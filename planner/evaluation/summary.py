@@ -1,7 +1,8 @@
 """What ``summary.json`` holds: each policy's statistics over its episodes, and the study's meta.
 
-Every number is computed from the spooled summary columns (:data:`SUMMARY_COLUMNS` of
-:mod:`planner.evaluation.shards`) of one policy at a time.
+Every number is computed from the spooled summary columns
+(:data:`~planner.evaluation.shards.SUMMARY_COLUMNS` of :mod:`planner.evaluation.shards`) of one
+policy at a time.
 """
 
 from __future__ import annotations

@@ -68,13 +68,15 @@ def highway_fast_reset_timing(n: int = 300, repeat: int = 3) -> Timing:
 
 def native_vector_timing(num_envs: int = 4096, steps: int = 200, repeat: int = 3) -> Timing:
     """Timing of ``steps`` steps of the native vector env (synthetic, ``num_envs``
-    sub-environments, action 0): each step is ``num_envs`` complete episodes, so episodes/s is
-    ``num_envs`` × the step rate."""
+    sub-environments, action 0) in same-step autoreset: each step is ``num_envs`` complete
+    episodes, so episodes/s is ``num_envs`` × the step rate. (The default, next-step mode, would
+    spend every other step on reset-only transitions.)"""
     venv = gym.make_vec(
         "lc_env:LaneChange-v0",
         num_envs=num_envs,
         vectorization_mode="vector_entry_point",
         traffic="synthetic",
+        autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
     )
     venv.reset(seed=0)
     actions = np.zeros((num_envs, 1), dtype=np.float32)

@@ -3,6 +3,9 @@
 - :mod:`~planner.personalization.recordings` — the CSV schema, its validation, the record set;
 - :mod:`~planner.personalization.highd` — lane changes extracted from highD recordings
   (the extraction rule itself: :mod:`~planner.personalization.highd_extraction`);
+- :mod:`~planner.personalization.commonroad` — lane changes extracted from CommonRoad scenarios
+  (NGSIM US-101 and anything ``commonroad-dataset-converter`` gives; the lane frame:
+  :mod:`~planner.personalization.commonroad_lanes`);
 - :mod:`~planner.personalization.options` — :class:`ReadOptions`, :class:`PersonalizeConfig`
   and :func:`read_driver_records` (numpy only);
 - :mod:`~planner.personalization.workflow` — :func:`personalize_from_records`, behind
@@ -34,6 +37,9 @@ __getattr__, __dir__, __all__ = exports(
         "read_driver_records": _O,
         "ExtractionConfig": "planner.personalization.highd",
         "read_highd": "planner.personalization.highd",
+        "CommonRoadExtractionConfig": "planner.personalization.commonroad",
+        "extract_lane_changes": "planner.personalization.commonroad",
+        "read_commonroad": "planner.personalization.commonroad",
         "Problem": _R,
         "RecordSet": _R,
         "RecordsError": _R,

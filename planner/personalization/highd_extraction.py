@@ -25,7 +25,15 @@ from lc_env.gap_acceptance import (
 )
 from planner.personalization.recordings import Problem
 
-__all__ = ["Tracks", "Track", "LaneChange", "vehicle_track", "lane_changes", "choose_range"]
+__all__ = [
+    "Tracks",
+    "Track",
+    "LaneChange",
+    "vehicle_track",
+    "lane_changes",
+    "choose_range",
+    "checked_measures",
+]
 
 
 class _Extraction(Protocol):
@@ -214,11 +222,17 @@ def _surroundings(t: Track, e: int, tracks: Tracks) -> SurroundingVehicles:
     )
 
 
-def _checked_measures(
-    cfg: _Extraction, sx: float, sy: float, speed: float
+def checked_measures(
+    displacement_range: tuple[float, float],
+    gap: GapAcceptanceConfig,
+    sx: float,
+    sy: float,
+    speed: float,
 ) -> tuple[str, str] | None:
-    """Step 5's plausibility checks: (message, kind) of the first that fails, else None."""
-    a, b = cfg.lateral_displacement_range
+    """Step 5's plausibility checks, shared with the CommonRoad reader: (message, kind) of the
+    first that fails (|S_y| outside ``displacement_range`` m, not moving forward, V_s out of
+    range, S_x outside ``gap.sx_bounds``), else None."""
+    a, b = displacement_range
     if not a <= abs(sy) <= b:
         return (
             f"lateral displacement {abs(sy):.2f} m is outside [{a}, {b}] m",
@@ -228,7 +242,7 @@ def _checked_measures(
         return f"not moving forward (speed {speed:.3f} m/s)", "not moving forward"
     if not SPEED.contains(speed):
         return f"speed {speed:.3f} m/s is outside {SPEED.text()}", "speed out of range"
-    lo_b, hi_b = cfg.gap.sx_bounds
+    lo_b, hi_b = gap.sx_bounds
     if not lo_b <= sx <= hi_b:
         return (
             f"observed S_x {sx:.1f} m is outside the candidate bounds [{lo_b}, {hi_b}] m",
@@ -289,7 +303,7 @@ def _lane_change(
         t, m, cfg.speed_fraction, cfg.progress_at_threshold, tracks.frame_rate
     )
     where = f"vehicle {t.vid}, frames {int(t.frames[m.i - 1])}-{int(t.frames[m.j + 1])}"
-    failed = _checked_measures(cfg, sx, sy, speed)
+    failed = checked_measures(cfg.lateral_displacement_range, cfg.gap, sx, sy, speed)
     if failed is not None:
         return reject(*failed, where)
     e = int(round(m.qs))

@@ -16,6 +16,11 @@ import numpy as np
 
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.validation import as_config, require_choice, require_int
+from planner.personalization.commonroad import (
+    CommonRoadExtractionConfig,
+    read_commonroad,
+    scenario_files,
+)
 from planner.personalization.highd import ExtractionConfig, read_highd, recording_files
 from planner.personalization.recordings import RecordSet, read_records, refuse_repeated_files
 from planner.training.config import MAX_LAYER_WIDTH, MAX_PHYSICS_DEGREE, TrainConfig
@@ -40,7 +45,7 @@ P_HEADS = ("physics", "linear", "residual", "hidden")
 default."""
 GATES = ("density-ratio", "error-winner")
 """The gates personalization can fit (:mod:`planner.training.gate`); the first is the default."""
-DATA_FORMATS = ("csv", "highd")
+DATA_FORMATS = ("csv", "highd", "commonroad")
 MIN_HELD_OUT = 5
 """Fewest held-out records the report's RMSE is computed on."""
 
@@ -160,14 +165,18 @@ class ReadOptions:
     """How a driver's records are read (:func:`read_driver_records`).
 
     Attributes:
-        data_format: ``"csv"`` (:mod:`planner.personalization.recordings`) or ``"highd"``
-            (:mod:`planner.personalization.highd`).
-        driver: CSV ``driver`` value, or highD vehicle id(s), to keep (None: all).
+        data_format: ``"csv"`` (:mod:`planner.personalization.recordings`), ``"highd"``
+            (:mod:`planner.personalization.highd`) or ``"commonroad"``
+            (:mod:`planner.personalization.commonroad`).
+        driver: CSV ``driver`` value, highD vehicle id(s) or CommonRoad obstacle id(s), to
+            keep (None: all).
         time_window: ``(start, end)`` selecting records by time (s, or ISO 8601 for CSV).
         skip_invalid: drop invalid rows / vehicles (counted in the report) instead of refusing.
         lane_width: S_y (m) for CSV rows without one.
         vehicle_classes: highD only: tracksMeta classes to keep (None: all).
-        extraction: highD only: the :class:`~planner.personalization.highd.ExtractionConfig`.
+        extraction: highD: the :class:`~planner.personalization.highd.ExtractionConfig`;
+            CommonRoad: the :class:`~planner.personalization.commonroad.
+            CommonRoadExtractionConfig` (or a mapping of either's fields).
     """
 
     data_format: str = "csv"
@@ -176,18 +185,22 @@ class ReadOptions:
     skip_invalid: bool = False
     lane_width: float = DEFAULT_LANE_WIDTH
     vehicle_classes: Iterable[str] | None = None
-    extraction: ExtractionConfig | None = None
+    extraction: ExtractionConfig | CommonRoadExtractionConfig | None = None
 
     def __post_init__(self) -> None:
         require_choice("data_format", self.data_format, DATA_FORMATS)
-        if self.data_format == "csv" and (
-            self.vehicle_classes is not None or self.extraction is not None
-        ):
-            raise ValueError("vehicle_classes and extraction apply to highD recordings only")
-        if self.extraction is not None:
-            object.__setattr__(
-                self, "extraction", as_config("extraction", self.extraction, ExtractionConfig)
+        if self.data_format == "csv" and self.extraction is not None:
+            raise ValueError("extraction applies to highD and CommonRoad input only")
+        if self.data_format != "highd" and self.vehicle_classes is not None:
+            raise ValueError("vehicle_classes applies to highD recordings only")
+        if self.data_format == "commonroad" and self.skip_invalid:
+            raise ValueError(
+                "skip_invalid does not apply to CommonRoad input (a vehicle with a bad "
+                "trajectory is always skipped and reported; a bad file refuses the input)"
             )
+        if self.extraction is not None:
+            kind = ExtractionConfig if self.data_format == "highd" else CommonRoadExtractionConfig
+            object.__setattr__(self, "extraction", as_config("extraction", self.extraction, kind))
 
     def describe(self) -> dict[str, Any]:
         """The options as the report records them."""
@@ -221,11 +234,14 @@ def refuse_repeated_data(name: str, data: Data, data_format: str = "csv") -> Non
     paths = [data] if isinstance(data, (str, os.PathLike)) else list(data)
     if data_format == "highd":
         paths = [t[0] for p in paths for t in recording_files(p)]
+    elif data_format == "commonroad":
+        paths = [f for p in paths for f in scenario_files(p)]
     refuse_repeated_files(name, paths)
 
 
 def read_driver_records(data: Data, reading: ReadOptions | None = None) -> RecordSet:
-    """Read the records of one driver from CSV files or highD recordings (see the readers),
+    """Read the records of one driver from CSV files, highD recordings or CommonRoad scenarios
+    (see the readers),
     as ``reading`` (a :class:`ReadOptions` or a mapping of its fields; None: the defaults)
     says. A :class:`~planner.personalization.recordings.RecordSet` is returned as it is.
     A file named twice in ``data`` is refused (:func:`refuse_repeated_data`).
@@ -243,13 +259,20 @@ def read_driver_records(data: Data, reading: ReadOptions | None = None) -> Recor
             skip_invalid=reading.skip_invalid,
             lane_width=reading.lane_width,
         )
+    if reading.data_format == "commonroad":
+        return read_commonroad(
+            paths,
+            obstacle_ids=reading.driver,
+            time_window=reading.time_window,
+            config=reading.extraction,  # type: ignore[arg-type]
+        )
     return read_highd(
         paths,
         vehicle_ids=reading.driver,
         classes=reading.vehicle_classes,
         time_window=reading.time_window,
         skip_invalid=reading.skip_invalid,
-        config=reading.extraction,
+        config=reading.extraction,  # type: ignore[arg-type]
     )
 
 

@@ -190,6 +190,9 @@ class RecordSet(ScenarioColumns):
         duration: (N,) observed duration, s (NaN when unknown).
         rejection_counts: problems by kind among all dropped rows, when ``rejected`` holds
             only the first of them (None: count ``rejected``).
+        extra: further per-record measures, name → (N,) float64 (e.g. the CommonRoad
+            reader's ``sx_10_90``, m, and ``duration_10_90``, s); written as extra CSV columns
+            after :attr:`CSV_COLUMNS`, which the CSV reader ignores.
     """
 
     X: np.ndarray
@@ -205,6 +208,7 @@ class RecordSet(ScenarioColumns):
     n_rejected: int = 0
     duration: np.ndarray | None = field(default=None)
     rejection_counts: Mapping[str, int] | None = field(default=None)
+    extra: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         X = np.asarray(self.X, dtype=np.float64).reshape(-1, 3)
@@ -226,7 +230,16 @@ class RecordSet(ScenarioColumns):
             if len(seq) != n:
                 raise ValueError(f"{name} must have {n} entries, got {len(seq)}")
             object.__setattr__(self, name, seq)
-        for arr in (self.X, self.y, self.lane_width, self.timestamp, dur):
+        extra: dict[str, np.ndarray] = {}
+        for name, values in dict(self.extra).items():
+            if name in self.CSV_COLUMNS:
+                raise ValueError(f"extra column {name!r} clashes with a record column")
+            arr = np.asarray(values, dtype=np.float64).reshape(-1)
+            if arr.shape != (n,):
+                raise ValueError(f"extra[{name!r}] must have shape ({n},), got {arr.shape}")
+            extra[name] = arr
+        object.__setattr__(self, "extra", extra)
+        for arr in (self.X, self.y, self.lane_width, self.timestamp, dur, *extra.values()):
             arr.setflags(write=False)
 
     def rejection_reasons(self) -> dict[str, int]:
@@ -285,6 +298,10 @@ class RecordSet(ScenarioColumns):
             rejection_counts=sum(
                 (collections.Counter(p.rejection_reasons()) for p in parts), collections.Counter()
             ),
+            extra={
+                name: np.concatenate([p.extra.get(name, np.full(len(p), np.nan)) for p in parts])
+                for name in dict.fromkeys(k for p in parts for k in p.extra)
+            },
         )
 
     CSV_COLUMNS = (
@@ -306,7 +323,7 @@ class RecordSet(ScenarioColumns):
         atomically. Floats use repr() so a reload reproduces them exactly."""
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow(self.CSV_COLUMNS)
+        w.writerow((*self.CSV_COLUMNS, *self.extra))
         duration = self.duration
         assert duration is not None  # __post_init__ made it an array
         for i in range(len(self)):
@@ -326,9 +343,14 @@ class RecordSet(ScenarioColumns):
                     "" if math.isnan(dur) else repr(dur),
                     self.range_source[i],
                     self.source[i],
+                    *(_float_cell(float(v[i])) for v in self.extra.values()),
                 ]
             )
         atomic_write_text(path, buf.getvalue())
+
+
+def _float_cell(x: float) -> str:
+    return "" if math.isnan(x) else repr(x)
 
 
 # --------------------------------------------------------------------------------------------

@@ -90,41 +90,93 @@ def _records(report: dict) -> list[str]:
         lines.append("")
     if set(r["range_source"]) - {"given"}:
         lines += [
-            "Feasible ranges (highD): "
+            "Feasible ranges (gap-acceptance model): "
             + ", ".join(f"{k}: {v}" for k, v in r["range_source"].items())
             + " (see planner.personalization.highd for what each means).",
             "",
         ]
+    lines += _lane_changes(r.get("lane_changes") or [])
     s = report["split"]
-    lines += [
-        f"Split (seed {s['seed']}): {s['train']} train (P head), {s['val']} validation "
-        f"(early stopping, gate, τ), {s['held_out']} held out (below).",
-        "",
-    ]
+    if s.get("fitted_on_all"):
+        lines += [f"No split: all {s['train']} records fitted the P head, the gate and τ.", ""]
+    else:
+        lines += [
+            f"Split (seed {s['seed']}): {s['train']} train (P head), {s['val']} validation "
+            f"(early stopping, gate, τ), {s['held_out']} held out (below).",
+            "",
+        ]
     return lines
 
 
-def _held_out(report: dict) -> list[str]:
+_COMPARED_LABELS = {
+    "P": "P head (personalized; refitted without the record)",
+    "B": "B head (base)",
+    "benchmark-1": "Benchmark 1 (baseline, 0.12 g)",
+    "benchmark-2": "Benchmark 2 (comfort, 0.03 g)",
+    "benchmark-3": "Benchmark 3 (mobility, 0.30 g)",
+}
+
+
+def _small_data(report: dict) -> list[str]:
+    """Few records: what they can and cannot tell, with leave-one-out errors."""
+    sd = report["small_data"]
+    loo, lim = sd["leave_one_out"], sd["limit"]
+    lo_kmh, hi_kmh = sd["speed_kmh"]
+    law = (
+        "one constant lateral-acceleration limit (degree 0)"
+        if sd["degree"] == 0
+        else f"a degree-{sd['degree']} speed law"
+    )
+    fallback = (
+        f" (degree {sd['degree_requested']} was asked for; {sd['n']} records support {sd['degree']})"
+        if sd["degree"] != sd["degree_requested"]
+        else ""
+    )
     lines = [
-        "## Held-out lane changes",
+        "## Few records: what they can tell",
         "",
-        "RMSE and MAE of the planned S_x against the driver's observed S_x, m (outputs clamped "
-        "into each range):",
+        f"{sd['n']} records: fewer than the {sd['needed_for_split']} a held-out split needs, so "
+        "the P head and the gate were fitted on all of them and nothing was held out. The "
+        f"P head is {law}{fallback}. Errors below are leave-one-out: each record is predicted "
+        "by the P head refitted on the others; the B head and the benchmarks do not learn from "
+        "the records, so their errors are out of sample as they stand.",
         "",
-        "| | RMSE | MAE | n |",
+        "| planner | mean error | RMSE | MAE |",
         "|---|---:|---:|---:|",
     ]
-    labels = {"P": "P head (personalized)", "B": "B head (base)", "gated": "gated planner"}
-    for head in ("P", "B", "gated"):
-        m = report["held_out"][head]
-        lines.append(f"| {labels[head]} | {_fmt(m['rmse'])} | {_fmt(m['mae'])} | {m['n']} |")
-    share = report["held_out"]["gated"].get("p_share")
-    b, gated = report["baseline_test"]["B"], report["baseline_test"]["gated"]
+    for key in ("P", "B", *[k for k in loo if k.startswith("benchmark-")]):
+        m = loo[key]
+        lines.append(
+            f"| {_COMPARED_LABELS.get(key, key)} | {_fmt(m['mean'], 1)} m | {_fmt(m['rmse'], 1)} m "
+            f"| {_fmt(m['mae'], 1)} m |"
+        )
     lines += [
         "",
-        f"The gated planner used the P head on {_fmt(100 * share, 0)} % of the held-out lane "
-        "changes.",
+        f"Implied lateral-acceleration limit at {_fmt(lim['speed_kmh'], 0)} km/h (flown as "
+        f"the cubic): {_fmt(lim['limit_g'], 3)} g, 95 % bootstrap interval "
+        f"{_fmt(lim['low_g'], 3)}–{_fmt(lim['high_g'], 3)} g ({lim['samples']} resamples"
+        + (f", {lim['failed']} failed" if lim["failed"] else "")
+        + ").",
         "",
+        f"What the records can tell: the driver's lane-change length at {lo_kmh:.0f}–"
+        f"{hi_kmh:.0f} km/h, to within the interval above. What they cannot: anything outside "
+        "those speeds (the gate keeps the B head there), "
+        + (
+            "whether the driver's limit changes with speed (too few records, or too narrow a "
+            "speed range, for a slope), "
+            if sd["degree"] == 0
+            else ""
+        )
+        + "and how well the gate itself generalizes (no record was held out to test it).",
+        "",
+    ]
+    lines += _baseline_protection(report)
+    return lines
+
+
+def _baseline_protection(report: dict) -> list[str]:
+    b, gated = report["baseline_test"]["B"], report["baseline_test"]["gated"]
+    lines = [
         "Baseline protection, on the base's baseline test split (labels: baseline optimum):",
         "",
         "| | RMSE | n | P share |",
@@ -151,6 +203,59 @@ def _held_out(report: dict) -> list[str]:
     return lines
 
 
+def _lane_changes(rows: list[dict]) -> list[str]:
+    """The extracted lane changes used (CommonRoad: with the 10–90 % measures beside)."""
+    if not rows:
+        return []
+    lines = [
+        "Lane changes used (S_x and T settled to settled; beside them between 10 % and 90 % of "
+        "the lateral offset):",
+        "",
+        "| source | V_s (km/h) | S_x (m) | T (s) | S_y (m) | S_x 10–90 (m) | T 10–90 (s) |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows[:MAX_LISTED_PROBLEMS]:
+        lines.append(
+            f"| {r['source']} | {_fmt(r['speed_kmh'], 1)} | {_fmt(r['sx'], 1)} | "
+            f"{_fmt(r['duration'])} | {_fmt(r['sy'])} | {_fmt(r.get('sx_10_90'), 1)} | "
+            f"{_fmt(r.get('duration_10_90'))} |"
+        )
+    if len(rows) > MAX_LISTED_PROBLEMS:
+        lines.append(f"({len(rows) - MAX_LISTED_PROBLEMS} more in records.csv)")
+    return [*lines, ""]
+
+
+def _held_out(report: dict) -> list[str]:
+    if report.get("small_data"):
+        return _small_data(report)
+    lines = [
+        "## Held-out lane changes",
+        "",
+        "RMSE and MAE of the planned S_x against the driver's observed S_x, m (outputs clamped "
+        "into each range):",
+        "",
+        "| | RMSE | MAE | n |",
+        "|---|---:|---:|---:|",
+    ]
+    labels = {"P": "P head (personalized)", "B": "B head (base)", "gated": "gated planner"}
+    for head in ("P", "B", "gated"):
+        m = report["held_out"][head]
+        lines.append(f"| {labels[head]} | {_fmt(m['rmse'])} | {_fmt(m['mae'])} | {m['n']} |")
+    share = report["held_out"]["gated"].get("p_share")
+    lines += [
+        "",
+        f"The gated planner used the P head on {_fmt(100 * share, 0)} % of the held-out lane "
+        "changes.",
+        "",
+    ]
+    return lines + _baseline_protection(report)
+
+
+def _personal_rows(split: dict) -> int:
+    """Distinct personal records the gate saw (few records train and validate as one set)."""
+    return split["train"] if split.get("fitted_on_all") else split["train"] + split["val"]
+
+
 def _gate(report: dict) -> list[str]:
     g, s = report["gate"], report["split"]
     degenerate = g["coefficients"]["constant"] is not None
@@ -159,7 +264,7 @@ def _gate(report: dict) -> list[str]:
             "## Gate",
             "",
             f"Density-ratio gate: a logistic domain classifier (quadratic features of [V_s, "
-            f"S_x,min, S_x,max]) of the {s['train'] + s['val']} training and validation records "
+            f"S_x,min, S_x,max]) of the {_personal_rows(s)} training and validation records "
             f"against {g['baseline_rows']} baseline validation inputs, with equal domain weights. "
             f"The P head plans where P_P > τ = {_fmt(g['tau'])}, i.e. where the records' input "
             "density is at least a quarter of the baseline's; elsewhere the B head.",

@@ -11,7 +11,11 @@ Pipeline of :func:`personalize_from_records`:
    read_records` for CSV, :func:`planner.personalization.highd.read_highd` for highD, as
    :class:`ReadOptions` say), refusing malformed input or, with ``skip_invalid``, dropping and
    counting it;
-2. check there are enough of them (:func:`min_records`), else say how many are needed;
+2. check there are enough of them: :func:`min_records` for a held-out split; with fewer (but at
+   least :data:`~planner.personalization.small_data.MIN_SMALL_RECORDS`), fit on all of them,
+   the physics head's degree falling back to what they support, and report leave-one-out
+   errors and a bootstrap interval for the implied limit instead
+   (:mod:`planner.personalization.small_data`);
 3. split them (seeded, 80/10/10 by default, with at least 5 validation and 5 held-out records:
    :func:`split_sizes`): train → P head, validation → early stopping, gate and τ, held-out test
    → the report's RMSEs;
@@ -61,6 +65,13 @@ from planner.personalization.options import (
 )
 from planner.personalization.recordings import RecordSet
 from planner.personalization.report import write_gate_figure, write_markdown
+from planner.personalization.small_data import (
+    COMPARED,
+    MIN_SMALL_RECORDS,
+    leave_one_out,
+    limit_interval,
+    supported_degree,
+)
 from planner.training import GateConfig, TrainConfig, baseline_splits, personalize
 from planner.training.gate import fit_density_gate
 from planner.training.limits import MIN_GATE_RECORDS, MIN_TRAIN_RECORDS
@@ -100,19 +111,42 @@ class BaselineData:
         )
 
 
-def _require_enough(records: RecordSet, split: tuple[float, float, float]) -> None:
-    needed = min_records(split)
-    if len(records) >= needed:
-        return
-    tr, va, te = split
+INCOMPLETE_KINDS = ("starts before the scenario", "ends after the scenario")
+"""Rejection kinds of lane changes cut off by a scenario's start or end (CommonRoad)."""
+
+
+def _require_enough(records: RecordSet, config: PersonalizeConfig) -> bool:
+    """Whether the records are few (fewer than a held-out split needs, fitted on all); refuse
+    fewer than :data:`MIN_SMALL_RECORDS`, or few records with a network P head."""
+    needed = min_records(config.split)
+    n = len(records)
+    if n >= needed:
+        return False
     s = records.summary()
-    raise ValueError(
-        f"{len(records)} usable lane change{'s' if len(records) != 1 else ''} "
-        f"({s['read']} read, {s['unselected']} not selected, {s['rejected']} rejected); "
-        f"personalization needs at least {needed} with the "
-        f"{tr:.0%}/{va:.0%}/{te:.0%} split (>= {MIN_TRAIN_RECORDS} to train the P head, "
-        f">= {MIN_GATE_RECORDS} for the gate and tau, >= {MIN_HELD_OUT} held out)"
-    )
+    reasons = s["rejection_reasons"]
+    incomplete = sum(reasons.get(k, 0) for k in INCOMPLETE_KINDS)
+    if n == 0 and incomplete:
+        raise ValueError(
+            f"no complete lane change in the data: {incomplete} incomplete one"
+            f"{'s' if incomplete != 1 else ''} (cut off by a scenario's start or end) and "
+            f"{s['rejected'] - incomplete} other rejected of {s['read']} seen"
+        )
+    if n < MIN_SMALL_RECORDS:
+        raise ValueError(
+            f"{n} usable lane change{'s' if n != 1 else ''} "
+            f"({s['read']} read, {s['unselected']} not selected, {s['rejected']} rejected); "
+            f"personalization needs at least {MIN_SMALL_RECORDS} (fitted on all of them, "
+            f"physics P head), or {needed} for a held-out split"
+        )
+    if config.p_head != "physics":
+        tr, va, te = config.split
+        raise ValueError(
+            f"{n} usable lane changes: with fewer than {needed} (the {tr:.0%}/{va:.0%}/{te:.0%} "
+            f"split: >= {MIN_TRAIN_RECORDS} to train, >= {MIN_GATE_RECORDS} for the gate and "
+            f"tau, >= {MIN_HELD_OUT} held out) only the physics P head is fitted, on all "
+            f"records; got p_head={config.p_head!r}"
+        )
+    return True
 
 
 def _gate_baseline(baseline_val: Dataset, n_val: int, option: int | str, seed: int) -> Dataset:
@@ -149,6 +183,8 @@ class _Splits:
     val: Dataset
     test: Dataset
     gate_baseline: Dataset
+    small: dict[str, Any] | None = None
+    """Few records: fitted on all of them; the leave-one-out and bootstrap report."""
 
 
 @dataclass(frozen=True)
@@ -183,12 +219,14 @@ class _Run:
                 "rejected_lines": [str(p) for p in self.records.rejected],
                 # rejected_lines keeps the first MAX_KEPT_PROBLEMS; this counts them all
                 "rejected_problems": sum(self.records.rejection_reasons().values()),
+                "lane_changes": _listed_records(self.records),
             },
             "split": {
                 "train": len(sp.train),
                 "val": len(sp.val),
                 "held_out": len(sp.test),
                 "seed": self.seed,
+                "fitted_on_all": sp.small is not None,
             },
             "p_head": _p_head_report(planner, self.splits.train),
             "gate": {
@@ -200,7 +238,8 @@ class _Run:
                 "coefficients": planner.gate.to_dict(),
                 "fit": {k: v for k, v in planner.metadata.get("gate", {}).items() if k != "grid"},
             },
-            "held_out": head_metrics(planner, sp.test),
+            "held_out": None if sp.small is not None else head_metrics(planner, sp.test),
+            "small_data": sp.small,
             "baseline_test": head_metrics(planner, self.baseline_test),
             "outside_support": _support_report(planner, sp, self.baseline_test),
             "stage2": (planner.metadata.get("stages") or {}).get("stage2"),
@@ -216,7 +255,9 @@ def _write_outputs(
     with atomic_directory(out, "personalize") as tmp:
         planner.write_files(tmp)  # no nested swap: this directory is swapped in as a whole
         write_json(report, tmp / "report.json")
-        write_gate_figure(planner, splits.train, splits.val, splits.test, tmp / "gate_region.png")
+        # Few records: the same records trained and gated, so draw them once.
+        val = splits.val if splits.small is None else splits.test
+        write_gate_figure(planner, splits.train, val, splits.test, tmp / "gate_region.png")
         records.to_csv(tmp / "records.csv")
         write_markdown(report, tmp / "report.md", figure="gate_region.png")
     return {name: out / name for name in _OUTPUT_FILES}
@@ -272,18 +313,16 @@ def personalize_from_records(
     out = claim_output("out_dir", out_dir, "dir", "personalize")
     try:
         records = read_driver_records(data, reading)
-        _require_enough(records, config.split)
+        small = _require_enough(records, config)
         base_planner = resolve_planner(base)
         train_config = config.train_config(train_config)
         gate_config = replace(as_config("gate_config", gate_config, GateConfig), method=config.gate)
         baseline = (baseline or BaselineData()).completed(base_planner)
         assert baseline.val is not None and baseline.test is not None  # completed() fills both
-        n = len(records)
-        n_train, n_val, n_test = split_sizes(n, config.split)
-        train, val, test = records.to_dataset().split(seed, (n_train / n, n_val / n, n_test / n))
-        splits = _Splits(
-            train, val, test, _gate_baseline(baseline.val, len(val), config.baseline_rows, seed)
-        )
+        splits = _splits(records, small, base_planner, config, baseline.val, seed)
+        if splits.small is not None:  # the degree the few records support
+            train_config = replace(train_config, physics_degree=splits.small["degree"])
+        train, val = splits.train, splits.val
         planner = personalize(
             base_planner,
             train,
@@ -315,6 +354,75 @@ def personalize_from_records(
     finally:
         release_output(out)
     return PersonalizationResult(planner, records, report, out, files)
+
+
+def _listed_records(records: RecordSet) -> list[dict[str, Any]]:
+    """Each record with its extra measures, for readers that give them (CommonRoad); [] else."""
+    if not records.extra:
+        return []
+    assert records.duration is not None  # RecordSet fills it
+    return [
+        {
+            "source": records.source[i],
+            "speed_kmh": float(mps_to_kmh(records.X[i, 0])),
+            "sx": float(records.y[i]),
+            "duration": float(records.duration[i]),
+            "sy": float(records.lane_width[i]),
+        }
+        | {k: float(v[i]) for k, v in records.extra.items()}
+        for i in range(len(records))
+    ]
+
+
+def _splits(
+    records: RecordSet,
+    small: bool,
+    base: GatedPlanner | SingleHeadPlanner,
+    config: PersonalizeConfig,
+    baseline_val: Dataset,
+    seed: int,
+) -> _Splits:
+    """The seeded train / validation / held-out split, or for few records all of them."""
+    if small:
+        return _small_splits(records, base, config, baseline_val, seed)
+    n = len(records)
+    n_train, n_val, n_test = split_sizes(n, config.split)
+    train, val, test = records.to_dataset().split(seed, (n_train / n, n_val / n, n_test / n))
+    return _Splits(
+        train, val, test, _gate_baseline(baseline_val, len(val), config.baseline_rows, seed)
+    )
+
+
+def _small_splits(
+    records: RecordSet,
+    base: GatedPlanner | SingleHeadPlanner,
+    config: PersonalizeConfig,
+    baseline_val: Dataset,
+    seed: int,
+) -> _Splits:
+    """Few records: all of them train the P head and fit the gate (no held-out split), and
+    what they can tell is measured instead (:mod:`planner.personalization.small_data`)."""
+    from planner.catalog import load_pretrained
+
+    ds = records.to_dataset()
+    degree = supported_degree(ds.X, config.physics_degree)
+    X, lo, hi = ds.X, ds.X[:, 1], ds.X[:, 2]
+    # The base's B head, which the personalized planner keeps: a single-head base is its B head.
+    raw_b = base.head_predictions(X)[0] if isinstance(base, GatedPlanner) else base.plan_batch(X)
+    b_head = np.clip(raw_b, lo, hi)
+    compared = {name: np.asarray(load_pretrained(name).plan_batch(X)) for name in COMPARED}
+    small = {
+        "n": len(ds),
+        "needed_for_split": min_records(config.split),
+        "degree_requested": config.physics_degree,
+        "degree": degree,
+        "speed_kmh": [float(mps_to_kmh(X[:, 0].min())), float(mps_to_kmh(X[:, 0].max()))],
+        "leave_one_out": leave_one_out(ds, degree, b_head, compared),
+        "limit": limit_interval(ds, degree, seed),
+    }
+    empty = ds.subset(np.zeros(0, dtype=np.int64))
+    gate_rows = _gate_baseline(baseline_val, len(ds), config.baseline_rows, seed)
+    return _Splits(ds, ds, empty, gate_rows, small)
 
 
 def _p_head_report(planner: GatedPlanner, train: Dataset) -> dict[str, Any]:

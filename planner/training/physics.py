@@ -118,7 +118,7 @@ def fit_speed_law(X: Any, y: Any, degree: int = 1) -> tuple[SpeedLaw, PhysicsFit
     ell = (logv - center) / scale
     upper, lower = censoring(X, y)
     # Best constant θ = ln T on the grid, then all coefficients from there.
-    grid_cost = [np.sum((np.clip(V * t, lo, hi) - y) ** 2) for t in _GRID_TIMES]
+    grid_cost = np.sum((np.clip(V * _GRID_TIMES[:, None], lo, hi) - y) ** 2, axis=1)
     coef0 = np.zeros(degree + 1)
     coef0[0] = np.log(_GRID_TIMES[int(np.argmin(grid_cost))])
     args = (V, ell, y, lo, hi)

@@ -366,8 +366,11 @@ def train_p_head(
     """
     config = as_config("config", config, TrainConfig)
     gate_config = as_config("gate_config", gate_config, GateConfig)
+    physics = config.p_head == "physics"
     data = _Stage2Data(
-        _check_dataset("train", train, MIN_TRAIN_RECORDS),
+        # A physics head is a closed-form law, not a network: it needs no batch or transform,
+        # so a handful of records (the gate's minimum) can train it.
+        _check_dataset("train", train, MIN_GATE_RECORDS if physics else MIN_TRAIN_RECORDS),
         _check_dataset("val", val, MIN_GATE_RECORDS),
         _check_dataset("baseline_val", baseline_val, MIN_GATE_RECORDS),
         test,
@@ -410,7 +413,8 @@ def personalize(
     Args:
         base: a planner with a backbone and B head (a :class:`GatedPlanner`, or a
             :class:`SingleHeadPlanner` such as ``benchmark-1``).
-        train: at least :data:`MIN_TRAIN_RECORDS` rows.
+        train: at least :data:`MIN_TRAIN_RECORDS` rows (a ``physics`` P head:
+            :data:`~planner.training.limits.MIN_GATE_RECORDS`).
         val: at least :data:`planner.training.gate.MIN_GATE_RECORDS` rows. If on every row the
             same head wins, the gate becomes a constant (see :mod:`planner.training.gate`).
         baseline_val: the baseline validation data; None regenerates the base's baseline

@@ -1,6 +1,7 @@
 """PPO for ``LaneChange-v0`` with SB3's default PPO settings on the scaled observation:
-``--conf-file planner.agents.zoo.ppo``."""
+``--conf-file planner.agents.zoo.ppo``. ``hyperparams`` is made afresh at each access (rl_zoo3
+changes it in place)."""
 
-from planner.agents.zoo import common
+from planner.agents.zoo import hyperparams_attribute
 
-hyperparams = common(n_envs=4, n_timesteps=100_000)
+__getattr__ = hyperparams_attribute(n_envs=4, n_timesteps=100_000)

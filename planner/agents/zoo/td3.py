@@ -1,6 +1,7 @@
 """TD3 for ``LaneChange-v0`` (the algorithm of the shipped ``sb3-*`` agents): ``--conf-file
-planner.agents.zoo.td3``."""
+planner.agents.zoo.td3``. ``hyperparams`` is made afresh at each access (rl_zoo3 changes it in
+place)."""
 
-from planner.agents.zoo import OFF_POLICY, common
+from planner.agents.zoo import OFF_POLICY, hyperparams_attribute
 
-hyperparams = common(**OFF_POLICY, noise_type="normal", noise_std=0.1)
+__getattr__ = hyperparams_attribute(**OFF_POLICY, noise_type="normal", noise_std=0.1)
