@@ -112,6 +112,7 @@ nav:
           - lc_env: reference/lc_env.md
           - lc_env.env: reference/lc_env.env.md
           - lc_env.vector: reference/lc_env.vector.md
+          - lc_env.tracking: reference/lc_env.tracking.md
           - lc_env.trajectory: reference/lc_env.trajectory.md
           - lc_env.families: reference/lc_env.families.md
           - lc_env.optimum: reference/lc_env.optimum.md

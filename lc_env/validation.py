@@ -274,9 +274,12 @@ def as_config(name: str, value: object, cls: type[_C]) -> _C:
 
 
 def config_to_dict(config: Any) -> dict[str, Any]:
-    """A config dataclass as a JSON-ready dict of its constructor fields (tuples → lists)."""
+    """A config dataclass as a JSON-ready dict of its constructor fields (tuples → lists, a
+    nested config → its own dict)."""
     out = {}
     for key in config_fields(type(config)):
         value = getattr(config, key)
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            value = config_to_dict(value)
         out[key] = list(value) if isinstance(value, tuple) else value
     return out

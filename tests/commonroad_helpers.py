@@ -40,17 +40,19 @@ def write_scenario(
     lanes: int = 2,
     dt: float = 0.1,
     ramp: bool = False,
+    parked: Sequence[tuple[float, float]] = (),
 ) -> Path:
     """A straight road of ``lanes`` lanes along +x (lane k's centre at y = k·W, lane 0 the
     rightmost), with an optional on-ramp right of lane 0 whose centre converges from y = −2.5 W
     to −W over the first 300 m; vehicles ``(id, x0, speed, y(x), steps)`` drive at constant
-    speed from x0 with y(x) laterally. Written as CommonRoad XML (gzip if ``path`` ends .gz)."""
+    speed from x0 with y(x) laterally; ``parked`` puts static 4.5 × 1.8 m obstacles at (x, y).
+    Written as CommonRoad XML (gzip if ``path`` ends .gz)."""
     from commonroad.common.file_writer import CommonRoadFileWriter, OverwriteExistingFile
     from commonroad.geometry.shape import Rectangle
     from commonroad.planning.planning_problem import PlanningProblemSet
     from commonroad.prediction.prediction import TrajectoryPrediction
     from commonroad.scenario.lanelet import LaneletNetwork
-    from commonroad.scenario.obstacle import DynamicObstacle, ObstacleType
+    from commonroad.scenario.obstacle import DynamicObstacle, ObstacleType, StaticObstacle
     from commonroad.scenario.scenario import Location, Scenario, ScenarioID, Tag
     from commonroad.scenario.state import InitialState, KSState
     from commonroad.scenario.trajectory import Trajectory
@@ -89,7 +91,14 @@ def write_scenario(
             )  # fmt: skip
         )
     scenario = Scenario(dt, ScenarioID(country_id="ZAM", map_name="Test", map_id=1))
-    scenario.add_objects(LaneletNetwork.create_from_lanelet_list(lls))
+    if lls:
+        scenario.add_objects(LaneletNetwork.create_from_lanelet_list(lls))
+    for j, (px0, py0) in enumerate(parked):
+        state = InitialState(time_step=0, position=np.array([px0, py0]), velocity=0.0,
+                             orientation=0.0, acceleration=0.0, yaw_rate=0.0, slip_angle=0.0)  # fmt: skip
+        scenario.add_objects(
+            StaticObstacle(9000 + j, ObstacleType.PARKED_VEHICLE, Rectangle(4.5, 1.8), state)
+        )
     for vid, x0, speed, lateral, steps in vehicles:
         t = np.arange(steps) * dt
         px = x0 + speed * t

@@ -69,7 +69,7 @@ def test_record_set_carries_both_definitions(us101, tmp_path):
     rs = records_from(us101)
     assert len(rs) == len(us101.lane_changes) and set(rs.extra) == {"sx_10_90", "duration_10_90"}
     assert rs.extra["sx_10_90"].tolist() == [r.sx_10_90 for r in us101.lane_changes]
-    assert rs.driver == tuple(str(r.obstacle) for r in us101.lane_changes)
+    assert rs.driver == tuple(f"{r.scenario}:{r.obstacle}" for r in us101.lane_changes)
     rs.to_csv(tmp_path / "r.csv")
     header = (tmp_path / "r.csv").read_text().splitlines()[0].split(",")
     assert header[-2:] == ["sx_10_90", "duration_10_90"]
@@ -150,6 +150,57 @@ def test_cut_off_lane_changes_are_counted_never_records(tmp_path, capsys):
     assert len(err) == 1 and "no complete lane change" in err[0] and "2 incomplete" in err[0]
 
 
+def test_static_obstacles_and_odd_shapes_count_as_neighbours(tmp_path):
+    change = [(1, 0.0, 20.0, cubic_lane_change(80.0, 80.0, 0.0, W), 110)]
+    free = extract_lane_changes(write_scenario(tmp_path / "free.xml", change)).lane_changes
+    # A parked car in the target lane, 30 m after the lane change starts
+    parked = write_scenario(tmp_path / "parked.xml", change, parked=[(110.0, W)])
+    blocked = extract_lane_changes(parked).lane_changes
+    assert (free[0].sx_min, free[0].sx_max) == (5.0, 250.0)
+    # short lane changes would reach the target lane before passing it: refused by the model
+    assert blocked[0].sx_min > 50.0 and blocked[0].sx == free[0].sx
+
+
+def test_the_same_scenario_twice_is_refused(tmp_path):
+    vehicles = [(1, 0.0, 20.0, cubic_lane_change(80.0, 80.0, 0.0, W), 110)]
+    plain = write_scenario(tmp_path / "a.xml", vehicles)
+    (tmp_path / "a.xml.gz").write_bytes(gzip.compress(plain.read_bytes()))
+    ex = extract_lane_changes(tmp_path)
+    assert len(ex.lane_changes) == 1
+    assert [p.kind for p in ex.file_problems] == ["repeated scenario"]
+    assert "the same scenario" in str(ex.file_problems[0])
+    with pytest.raises(RecordsError, match="the same scenario"):
+        read_commonroad(tmp_path)
+
+
+def test_an_upper_case_suffix_reads_and_ids_name_their_scenario(tmp_path, us101):
+    vehicles = [(1, 0.0, 20.0, cubic_lane_change(80.0, 80.0, 0.0, W), 110)]
+    plain = write_scenario(tmp_path / "a.xml", vehicles)
+    upper = tmp_path / "B.XML"
+    upper.write_bytes(plain.read_bytes())
+    assert len(extract_lane_changes(upper).lane_changes) == 1
+    rs = records_from(us101)
+    assert rs.driver[0] == "USA_US101-23_1_T-1:118"
+    one = extract_lane_changes(US101, obstacle_ids=["USA_US101-24_2_T-1:64"])
+    assert [(r.scenario, r.obstacle) for r in one.lane_changes] == [("USA_US101-24_2_T-1", 64)]
+
+
+def test_a_time_window_selects_cut_off_lane_changes_by_their_switch(tmp_path):
+    path = write_scenario(
+        tmp_path / "cut.xml", [(1, 0.0, 20.0, cubic_lane_change(-20.0, 80.0, 0.0, W), 60)]
+    )
+    assert [p.kind for p in extract_lane_changes(path).rejected] == ["starts before the scenario"]
+    late = extract_lane_changes(path, time_window=(100.0, 200.0))
+    assert late.rejected == () and late.n_unselected == late.n_read == 1
+
+
+def test_extraction_settings_are_bounded():
+    with pytest.raises(ValueError, match="settle_hold must be at most 10"):
+        CommonRoadExtractionConfig(settle_hold=1e9)
+    with pytest.raises(ValueError, match="lateral_displacement_range must be"):
+        CommonRoadExtractionConfig(lateral_displacement_range=(2.0, 3.0, 4.0))
+
+
 def _bad_files(tmp: Path) -> dict[str, Path]:
     text = tmp / "notes.xml"
     text.write_text("just some notes, not XML\n")
@@ -160,7 +211,9 @@ def _bad_files(tmp: Path) -> dict[str, Path]:
     slow.write_text(slow.read_text().replace('timeStepSize="0.1"', 'timeStepSize="5.0"'))
     empty = tmp / "empty.xml.gz"
     empty.write_bytes(b"")
-    return {"notes": text, "foreign": foreign, "single": single, "slow": slow, "empty": empty}
+    bare = write_scenario(tmp / "bare.xml", [], lanes=0)
+    return {"notes": text, "foreign": foreign, "single": single, "slow": slow, "empty": empty,
+            "bare": bare}  # fmt: skip
 
 
 def test_bad_files_give_one_line_each(tmp_path, capsys):
@@ -174,6 +227,7 @@ def test_bad_files_give_one_line_each(tmp_path, capsys):
         ("single", "a single lane"),
         ("slow", "time step 5.0 s is outside"),
         ("empty", "empty file"),
+        ("bare", "no lanelets"),
     ):
         assert sum(str(bad[name]) in ln and needle in ln for ln in lines) == 1, (name, lines)
     out = tmp_path / "out"

@@ -32,6 +32,9 @@ def test_supported_degree_falls_back_to_what_the_records_support():
     assert supported_degree(wide[:15], 3) == 2 and supported_degree(wide, 0) == 0
     narrow = synthetic_driver(40, speed_kmh=(100, 110), seed=0).X  # a slope is not identifiable
     assert supported_degree(narrow, 2) == 0
+    outlier = np.tile([20.0, 5.0, 250.0], (10, 1))
+    outlier[-1, 0] = 30.0  # nine at one speed and one elsewhere: still no slope to see
+    assert supported_degree(outlier, 1) == 0
 
 
 def test_leave_one_out_refits_without_each_record():
@@ -73,7 +76,7 @@ def test_a_handful_of_records_is_fitted_on_all_and_reported_plainly(tmp_path):
     assert lim["low_g"] <= lim["limit_g"] <= lim["high_g"]
     md = (tmp_path / "out" / "report.md").read_text()
     assert "## Few records: what they can tell" in md and "leave-one-out" in md
-    assert "Held-out lane changes" not in md and "cannot" in md
+    assert "Held-out lane changes" not in md and "cannot" in md and "Left out one at a time" in md
     assert load(tmp_path / "out").plan_batch(few.X).shape == (8,)
     report = json.loads((tmp_path / "out" / "report.json").read_text())
     assert report["small_data"]["leave_one_out"]["P"]["rmse"] == sd["leave_one_out"]["P"]["rmse"]

@@ -94,7 +94,7 @@ def _background_result(background, test: str) -> dict:
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 24
+    assert len(SCRIPTS) == 25
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -323,6 +323,17 @@ def test_family_comparison(tmp_path, capsys):
     r = json.loads(out.read_text())
     assert set(r["policies"]["oracle-comfort"]) == {"cubic", "quintic"}
     assert all(0.97 < x <= 1.0 for x in r["oracle_duration_ratio"].values())
+
+
+def test_vehicle_model_speed(tmp_path, capsys):
+    pytest.importorskip("vehiclemodels")
+    out = tmp_path / "v.json"
+    argv = ["--sizes", "10", "40", "--steps", "2", "--loop-max", "20", "--repeat", "1"]
+    assert load_script("vehicle_model_speed").main([*argv, "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert [r["n"] for r in rows] == [10, 40] and [r["loop_timed_on"] for r in rows] == [10, 20]
+    assert all(r["max_difference"] <= 1e-9 and r["speedup"] > 0 for r in rows)
+    assert "| 40 |" in capsys.readouterr().out
 
 
 def test_realism(tmp_path, capsys):

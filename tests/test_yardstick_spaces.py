@@ -95,6 +95,12 @@ def test_a_plain_model_behind_vecnormalize_is_refused():
     with pytest.raises(ValueError, match="trains behind VecNormalize"):
         _error(Normalised("si"))
 
+    class Declaring(Normalised):  # this package's agents declare what they take
+        observations = ("si",)
+
+    with pytest.raises(ValueError, match="trains behind VecNormalize"):
+        _error(Declaring("si"))
+
 
 def test_a_policy_that_declares_nothing_is_told_or_asked_on_both():
     wrapper = Oracle("scaled", space=None)  # a wrapper around a scaled model, space not kept

@@ -6,7 +6,8 @@
 Extracts the complete lane changes of the scenario files (:mod:`planner.personalization.
 commonroad`; by default the four shipped in ``tests/data/commonroad-us101/``) and puts every
 policy at each one's V_s and feasible range: each profile's closed-form optimum (cubic and
-quintic) and the shipped planners. Per policy: the error of its S_x and of its duration
+quintic, for the lane change's own S_y), and the shipped planners and SB3 agents (which plan as
+for the environment's S_y = 3.5 m). Per policy: the error of its S_x and of its duration
 T = S_x / V_s against the drivers' (mean and RMSE). Then the lateral-acceleration limit the
 drivers' S_x imply, flown as the cubic (6 S_y V_s² / S_x²) and as the quintic
 ((10/√3) S_y V_s² / S_x²), each record with its own S_y: the geometric mean with a 95 %
@@ -35,7 +36,9 @@ from planner.io import check_output_path, write_json
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_DATA = ROOT / "tests" / "data" / "commonroad-us101"
 PLANNERS = ("planner-pcomf", "planner-pmobi", "planner-pcomf-plus", "planner-pmobi-plus",
-            "benchmark-1", "benchmark-2", "benchmark-3")  # fmt: skip
+            "benchmark-1", "benchmark-2", "benchmark-3", "sb3-baseline", "sb3-comfort",
+            "sb3-mobility")  # fmt: skip
+"""The shipped planners and agents (all plan for the environment's S_y = 3.5 m)."""
 
 PUBLISHED = (
     {
@@ -67,8 +70,9 @@ PUBLISHED = (
 class Args:
     """Where the scenarios are and where the numbers go."""
 
-    data: tuple[str, ...] = arg((str(DEFAULT_DATA),), "scenario files or directories",
-                                metavar="PATH")  # fmt: skip
+    data: tuple[str, ...] = arg((str(DEFAULT_DATA.relative_to(ROOT)),),
+                                "scenario files or directories (relative to the repository "
+                                "or absolute)", metavar="PATH")  # fmt: skip
     bootstrap: int = arg(10_000, "bootstrap resamples of the implied limits")
     seed: int = arg(0, "seed of the bootstrap")
     json: str | None = arg(None, "write the results to this JSON file", metavar="FILE")
@@ -98,7 +102,7 @@ def measure(args: Args) -> dict:
     from planner.catalog import load_pretrained
     from planner.personalization.commonroad import extract_lane_changes
 
-    ex = extract_lane_changes(list(args.data))
+    ex = extract_lane_changes([p if Path(p).is_absolute() else ROOT / p for p in args.data])
     if ex.file_problems:
         raise ValueError("; ".join(str(p) for p in ex.file_problems))
     lcs = ex.lane_changes
@@ -113,8 +117,9 @@ def measure(args: Args) -> dict:
     for fam in FAMILIES:
         for p in PROFILES:
             suffix = "" if fam == "cubic" else f" ({fam})"
+            # Each lane change's own S_y: the profile's optimum for the manoeuvre made.
             plans[f"oracle-{p}{suffix}"] = optimal_sx(v, X[:, 1], X[:, 2], PROFILE_LIMITS[p],
-                                                       family=fam)  # fmt: skip
+                                                       sy, family=fam)  # fmt: skip
     for name in PLANNERS:
         plans[name] = np.asarray(load_pretrained(name).plan_batch(X), dtype=np.float64)
     policies = {
@@ -171,6 +176,7 @@ def measure(args: Args) -> dict:
         "nearest_profile": nearest,
         "closest_oracle_by_sx": best,
         "published": list(PUBLISHED),
+        "sy_range": [float(sy.min()), float(sy.max())],
     }
 
 
@@ -184,6 +190,10 @@ def table(r: dict) -> str:
         f"{c['seen']} seen). The drivers' mean duration is {d['mean_duration']:.2f} s settled "
         f"to settled and {d['mean_duration_10_90']:.2f} s between 10 % and 90 % of the lateral "
         "offset.",
+        "",
+        f"The oracles plan each lane change for its own S_y ({r['sy_range'][0]:.2f}–"
+        f"{r['sy_range'][1]:.2f} m); the shipped planners and agents plan as for the "
+        "environment's 3.5 m, which they were trained at.",
         "",
         "| policy | S_x error, mean (m) | S_x RMSE (m) | T error, mean (s) | T RMSE (s) | mean T (s) |",
         "|---|---:|---:|---:|---:|---:|",
@@ -206,6 +216,12 @@ def table(r: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _relative(path: str) -> str:
+    """``path`` relative to the repository when inside it."""
+    p = Path(path).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(path)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse(Args, argv, __doc__.split("\n\n")[0])
     if args.json:
@@ -218,8 +234,10 @@ def main(argv: list[str] | None = None) -> int:
               f"S_x {lc['sx']:.1f} m, T {lc['duration']:.2f} s, S_y {lc['sy']:.2f} m "
               f"(10-90 %: {lc['sx_10_90']:.1f} m, {lc['duration_10_90']:.2f} s)")  # fmt: skip
     if args.json:
-        write_json({"args": asdict(args), "date": datetime.now(timezone.utc).isoformat(),
-                    "results": r}, args.json)  # fmt: skip
+        shown = [_relative(p) for p in args.data]  # no machine's paths in committed results
+        write_json({"args": asdict(args) | {"data": shown},
+                    "date": datetime.now(timezone.utc).isoformat(), "results": r},
+                   args.json)  # fmt: skip
     return 0
 
 

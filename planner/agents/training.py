@@ -221,6 +221,9 @@ def _train(args: Args, name: str, env_kwargs: dict[str, Any]) -> TrainResult:
         if args.obs_norm == "vecnormalize":
             assert isinstance(venv, VecNormalize)  # _make_envs wraps it when obs_norm says so
             fold_vecnormalize(model.policy, obs_rms, venv.epsilon, venv.clip_obs)
+            # The statistics now live in the policy, which takes raw observations: the model no
+            # longer depends on the wrapper (and says so to what asks, e.g. the yardstick).
+            model._vec_normalize_env = None
     finally:
         venv.close()
         eval_env.close()

@@ -93,11 +93,20 @@ def declared_observations(policy: Any) -> tuple[str, ...] | None:
       the SB3 agents of :mod:`planner.agents` have) takes those;
     - an object with an ``observation_space`` (any SB3 model: ``model.observation_space``)
       takes the observation of that space. A space that is neither of ``LaneChange-v0``'s,
-      or an SB3 model behind ``VecNormalize`` (whose ``predict`` wants normalised values),
-      raises ``ValueError``: what the policy wants cannot be given.
+      or an SB3 model (ours too) with a ``VecNormalize`` attached (whose ``predict`` wants
+      normalised values), raises ``ValueError``: what the policy wants cannot be given. A model
+      loaded without its ``VecNormalize`` (SB3 keeps the statistics in a separate pickle)
+      cannot be told apart from one trained without: fold them into it first.
     """
     if isinstance(policy, (GatedPlanner, SingleHeadPlanner)):
         return OBSERVATIONS
+    normalizer = getattr(policy, "get_vec_normalize_env", None)
+    if callable(normalizer) and normalizer() is not None:  # SB3's predict does not apply it
+        raise ValueError(
+            "policy: it trains behind VecNormalize, so its predict takes VecNormalize's "
+            "normalised observations, which neither LaneChange-v0 observation is; fold the "
+            "statistics into the policy (planner.agents.fold_vecnormalize) or wrap it"
+        )
     takes = getattr(policy, "observations", None)
     if takes is not None:
         if (
@@ -112,13 +121,6 @@ def declared_observations(policy: Any) -> tuple[str, ...] | None:
     space = getattr(policy, "observation_space", None)
     if space is None:
         return None
-    normalizer = getattr(policy, "get_vec_normalize_env", None)
-    if callable(normalizer) and normalizer() is not None:  # SB3's predict does not apply it
-        raise ValueError(
-            "policy: it trains behind VecNormalize, so its predict takes VecNormalize's "
-            "normalised observations, which neither LaneChange-v0 observation is; fold the "
-            "statistics into the policy (planner.agents.fold_vecnormalize) or wrap it"
-        )
     kind = space_observation(space)
     if kind is None:
         raise ValueError(

@@ -111,6 +111,16 @@ INCOMPLETE_KINDS = ("starts before the scenario", "ends after the scenario")
 _MIN_STEPS = 5
 
 
+_CONFIG_MAXIMA = {
+    "smoothing_window": 10.0,
+    "settle_speed": 5.0,
+    "centre_band": 10.0,
+    "min_dwell": 10.0,
+    "settle_hold": 10.0,
+}
+"""Largest accepted values of :class:`CommonRoadExtractionConfig`'s thresholds (s, m/s, m)."""
+
+
 @dataclass(frozen=True)
 class CommonRoadExtractionConfig:
     """How lane changes are cut out of CommonRoad trajectories (the module's extraction rule).
@@ -137,12 +147,18 @@ class CommonRoadExtractionConfig:
     gap: GapAcceptanceConfig = field(default_factory=GapAcceptanceConfig)
 
     def __post_init__(self) -> None:
-        for name in ("smoothing_window", "settle_speed", "centre_band", "min_dwell", "settle_hold"):
-            object.__setattr__(self, name, float(require_positive(name, getattr(self, name))))
-        lo, hi = (
-            float(v)
-            for v in require_positive("lateral_displacement_range", self.lateral_displacement_range)
-        )
+        for name, most in _CONFIG_MAXIMA.items():
+            value = float(require_positive(name, getattr(self, name)))
+            if value > most:
+                raise ValueError(f"{name} must be at most {most:g}, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, value)
+        rng = require_positive("lateral_displacement_range", self.lateral_displacement_range)
+        if np.shape(rng) != (2,):
+            raise ValueError(
+                "lateral_displacement_range must be (lo, hi), got "
+                f"{self.lateral_displacement_range!r}"
+            )
+        lo, hi = (float(v) for v in rng)
         if not lo < hi:
             raise ValueError(
                 "lateral_displacement_range must be (lo, hi) with lo < hi, "
@@ -249,6 +265,10 @@ class _Scenario:
     network: object
     geometry: LaneGeometry
     vehicles: dict[int, _Vehicle]
+    """Obstacles whose lane changes are read: a trajectory of consecutive time steps."""
+    neighbours: dict[int, _Vehicle]
+    """Every obstacle the gap-acceptance step sees: the vehicles, dynamic obstacles with gaps
+    in their time steps (at the steps they have), and static obstacles (time step −1: always)."""
 
 
 def _file_reader() -> type:
@@ -278,8 +298,11 @@ def _open(path: Path) -> tuple[object, str | None]:
     tmp: str | None = None
     try:
         target = path
-        if path.name.lower().endswith(".gz"):
-            with gzip.open(path, "rb") as f:
+        if not path.name.endswith(".xml"):
+            # commonroad-io knows a file's format by its exact suffix: read a .gz (or an .XML)
+            # through a temporary .xml.
+            opener = gzip.open if path.name.lower().endswith(".gz") else open
+            with opener(path, "rb") as f:
                 data = f.read(MAX_INPUT_BYTES + 1)
             if len(data) > MAX_INPUT_BYTES:
                 return None, f"decompresses to more than {MAX_INPUT_BYTES // 2**30} GiB"
@@ -301,8 +324,26 @@ def _open(path: Path) -> tuple[object, str | None]:
     return scenario, None
 
 
-def _vehicle(obstacle: object) -> _Vehicle | str | None:
-    """The obstacle's trajectory, a problem message, or None if it has no trajectory."""
+def _extent(shape: object) -> tuple[float, float] | None:
+    """(length, width) in m of a shape's bounding box in the obstacle's own frame (a rectangle's
+    own sides; a circle's diameter; a polygon's or a shape group's box), or None."""
+    length, width = getattr(shape, "length", None), getattr(shape, "width", None)
+    if isinstance(length, (int, float)) and isinstance(width, (int, float)):
+        box = (float(length), float(width))
+    elif isinstance(getattr(shape, "radius", None), (int, float)):
+        box = (2.0 * float(shape.radius),) * 2  # type: ignore[attr-defined]
+    else:
+        try:
+            x0, y0, x1, y1 = shape.shapely_object.bounds  # type: ignore[attr-defined]
+        except (AttributeError, ValueError, TypeError):
+            return None
+        box = (float(x1 - x0), float(y1 - y0))
+    return box if all(math.isfinite(b) and b > 0 for b in box) else None
+
+
+def _states(obstacle: object) -> tuple[np.ndarray, ...] | str | None:
+    """(time steps, positions (n, 2) m, speeds m/s, orientations rad) of a dynamic obstacle's
+    trajectory, a problem message, or None if it has none."""
     prediction = getattr(obstacle, "prediction", None)
     trajectory = getattr(prediction, "trajectory", None)
     if trajectory is None:
@@ -315,18 +356,38 @@ def _vehicle(obstacle: object) -> _Vehicle | str | None:
         orientation = np.array([float(s.orientation) for s in states])
     except (AttributeError, TypeError, ValueError):
         return "a state without a point position, velocity or orientation"
-    if np.any(np.diff(steps) != 1):
-        at = int(np.flatnonzero(np.diff(steps) != 1)[0])
-        return f"time steps not consecutive ({int(steps[at])} then {int(steps[at + 1])})"
     if not (np.isfinite(pos).all() and np.isfinite(speed).all() and np.isfinite(orientation).all()):
         return "non-finite position, velocity or orientation"
-    shape = obstacle.obstacle_shape  # type: ignore[attr-defined]
-    length, width = getattr(shape, "length", None), getattr(shape, "width", None)
-    if not (isinstance(length, (int, float)) and isinstance(width, (int, float))):
-        return "its shape is not a rectangle"
-    if not (length > 0 and width > 0 and math.isfinite(length) and math.isfinite(width)):
-        return f"rectangle {length!r} × {width!r} m is not a positive size"
-    return _Vehicle(steps, pos, speed, orientation, float(length), float(width))
+    if np.any(np.diff(steps) <= 0):
+        return "time steps not increasing"
+    return steps, pos, speed, orientation
+
+
+def _vehicle(obstacle: object) -> _Vehicle | str | None:
+    """The obstacle as a vehicle (a track whose lane changes are read, and a neighbour of the
+    others), a problem message, or None if it has no trajectory."""
+    states = _states(obstacle)
+    if states is None or isinstance(states, str):
+        return states
+    steps, pos, speed, orientation = states
+    box = _extent(getattr(obstacle, "obstacle_shape", None))
+    if box is None:
+        return "its shape has no positive, finite size"
+    return _Vehicle(steps, pos, speed, orientation, *box)
+
+
+def _static(obstacle: object) -> _Vehicle | None:
+    """A static obstacle as a neighbour present at every step (speed 0), or None if unusable."""
+    state = getattr(obstacle, "initial_state", None)
+    box = _extent(getattr(obstacle, "obstacle_shape", None))
+    try:
+        pos = np.asarray(state.position, dtype=np.float64).reshape(1, 2)  # type: ignore[union-attr]
+        ori = float(getattr(state, "orientation", 0.0) or 0.0)
+    except (AttributeError, TypeError, ValueError):
+        return None
+    if box is None or not np.isfinite(pos).all() or not math.isfinite(ori):
+        return None
+    return _Vehicle(np.array([-1]), pos, np.zeros(1), np.array([ori]), *box)
 
 
 def _read_scenario(
@@ -353,15 +414,29 @@ def _read_scenario(
         problems.append(Problem(name, None, None, None, msg, "single lane"))
         return None
     vehicles: dict[int, _Vehicle] = {}
+    neighbours: dict[int, _Vehicle] = {}
     for ob in scenario.dynamic_obstacles:  # type: ignore[attr-defined]
         v = _vehicle(ob)
+        where = f"obstacle {ob.obstacle_id}"
         if isinstance(v, str):
-            where = f"obstacle {ob.obstacle_id}"
             rejected.append(Problem(name, where, None, None, v, "bad trajectory"))
         elif v is not None:
-            vehicles[int(ob.obstacle_id)] = v
+            neighbours[int(ob.obstacle_id)] = v
+            if np.all(np.diff(v.steps) == 1):
+                vehicles[int(ob.obstacle_id)] = v
+            else:
+                at = int(np.flatnonzero(np.diff(v.steps) != 1)[0])
+                msg = (
+                    f"time steps not consecutive ({int(v.steps[at])} then "
+                    f"{int(v.steps[at + 1])}): kept as a neighbour, its lane changes not read"
+                )
+                rejected.append(Problem(name, where, None, None, msg, "bad trajectory"))
+    for ob in getattr(scenario, "static_obstacles", []):
+        st = _static(ob)
+        if st is not None:
+            neighbours[int(ob.obstacle_id)] = st
     sid = str(getattr(scenario, "scenario_id", path.stem))
-    return _Scenario(name, sid, dt, network, geometry, vehicles)
+    return _Scenario(name, sid, dt, network, geometry, vehicles, neighbours)
 
 
 # --------------------------------------------------------------------------------------------
@@ -538,9 +613,24 @@ class _Context:
     window: tuple[float, float] | None
 
 
+def _starts_inside(
+    ctx: _Context, run: _Run, sig: _Signals, switches: np.ndarray, idx: int, dt: float
+) -> bool:
+    """Whether the lane change at ``switches[idx]`` has a settled start inside the window (then
+    its start, not its switch, decides whether it is selected)."""
+    assert ctx.window is not None
+    lo = int(switches[idx - 1]) if idx > 0 else 0
+    before = [i for i in range(lo, int(switches[idx])) if sig.settled_since[i]]
+    if not before:
+        return False
+    t = float((ctx.v.steps[run.i0] + before[-1]) * dt)
+    return ctx.window[0] - dt <= t <= ctx.window[1]
+
+
 def _lane_changes(ctx: _Context, run: _Run) -> Iterator[CommonRoadLaneChange | Problem | None]:
     """One item per lane change of the run: the lane change, the problem that rejects it, or
-    None when it starts outside the time window."""
+    None when it lies outside the time window (a complete one by its start, any other by the
+    step at which it enters the new lane)."""
     dt, cfg = ctx.sc.dt, ctx.cfg
     lane = _merge_short_returns(run.lane, max(1, int(round(cfg.min_dwell / dt))))
     sig = _signals(run, lane, dt, cfg)
@@ -553,6 +643,13 @@ def _lane_changes(ctx: _Context, run: _Run) -> Iterator[CommonRoadLaneChange | P
         def reject(msg: str, kind: str, at: str = where) -> Problem:
             return Problem(ctx.sc.name, at, None, None, msg, kind)
 
+        # A lane change that has no start (incomplete or rejected) is selected by the step at
+        # which it enters the new lane; a complete one by its start, below.
+        t_switch = step_k * dt
+        if ctx.window is not None and not ctx.window[0] <= t_switch <= ctx.window[1]:
+            if not _starts_inside(ctx, run, sig, switches, idx, dt):
+                yield None
+                continue
         if abs(int(lane[k]) - int(lane[k - 1])) > 1:
             yield reject("moves two lanes in one step", "multi-lane")
             continue
@@ -645,9 +742,11 @@ def _surroundings(ctx: _Context, run: _Run, e: int) -> SurroundingVehicles:
     line, _ = sc.geometry.chain(int(run.lanelet[e]))
     ego = project(line, v.pos[run.i0 + e][None, :])
     pos, spd, ori, lengths, widths = [], [], [], [], []
-    for oid, o in sc.vehicles.items():
-        k = step - int(o.steps[0])
-        if oid == ctx.vid or not 0 <= k < len(o.steps):
+    for oid, o in sc.neighbours.items():
+        if oid == ctx.vid:
+            continue
+        k = 0 if o.steps[0] == -1 else int(np.searchsorted(o.steps, step))
+        if k >= len(o.steps) or o.steps[k] not in (step, -1):
             continue
         pos.append(o.pos[k])
         spd.append(o.speed[k])
@@ -661,7 +760,9 @@ def _surroundings(ctx: _Context, run: _Run, e: int) -> SurroundingVehicles:
     heading = np.arctan2(pr.tangent[:, 1], pr.tangent[:, 0])
     cos = np.cos(np.array(ori) - heading)
     along = np.array(spd) * cos
-    keep = pr.inside & (cos > 0)  # on the ego's stretch of road, in its direction (or stopped)
+    # On the ego's stretch of road, and moving in its direction or standing (a static obstacle,
+    # whatever its orientation).
+    keep = pr.inside & ((cos > 0) | (np.array(spd) == 0.0))
     return SurroundingVehicles(
         x=(pr.arclength - ego.arclength[0])[keep],
         y=(pr.offset - ego.offset[0])[keep],
@@ -675,16 +776,24 @@ def _surroundings(ctx: _Context, run: _Run, e: int) -> SurroundingVehicles:
 # Entry points
 
 
-def _selected_ids(obstacle_ids: int | str | Iterable[int | str] | None) -> set[int] | None:
+def _selected_ids(obstacle_ids: int | str | Iterable[int | str] | None) -> set[object] | None:
+    """The selection: integer obstacle ids (in every file) and ``"SCENARIO:ID"`` strings (one
+    obstacle of one scenario, since ids repeat across scenarios)."""
     if obstacle_ids is None:
         return None
     raw = [obstacle_ids] if isinstance(obstacle_ids, (int, str, np.integer)) else list(obstacle_ids)
-    out: set[int] = set()
+    out: set[object] = set()
     for x in raw:
+        text = str(x).strip()
+        scenario, sep, oid = text.rpartition(":")
         try:
-            out.add(int(str(x).strip()))
+            number = int(oid)
         except ValueError:
-            raise ValueError(f"obstacle_ids must be integer obstacle ids, got {x!r}") from None
+            raise ValueError(
+                f"obstacle_ids must be obstacle ids (123) or SCENARIO:ID (USA_US101-6_1_T-1:415), "
+                f"got {x!r}"
+            ) from None
+        out.add(f"{scenario.strip()}:{number}" if sep else number)
     return out
 
 
@@ -701,7 +810,9 @@ def extract_lane_changes(
     Args:
         paths: scenario files (``.xml``, ``.xml.gz``) or directories of them; naming one file
             twice is refused.
-        obstacle_ids: keep these dynamic obstacles (in every file); None keeps all.
+        obstacle_ids: keep these dynamic obstacles: an id (in every file) or
+            ``"SCENARIO:ID"`` (one scenario's; records carry that as their driver); None keeps
+            all.
         time_window: ``(start, end)`` in seconds from each scenario's time step 0; keeps lane
             changes starting inside it.
         config: the rule's parameters (a :class:`CommonRoadExtractionConfig` or a mapping).
@@ -719,12 +830,20 @@ def extract_lane_changes(
     rejected: list[Problem] = []
     found: list[CommonRoadLaneChange] = []
     n_read = n_unselected = 0
+    seen: dict[str, str] = {}  # scenario id → the file that held it
     for f in files:
         sc = _read_scenario(f, problems, rejected)
         if sc is None:
             continue
+        if sc.scenario_id in seen:
+            # The same scenario twice (a file and its .gz, say) would count its lane changes
+            # twice: refused, as a file named twice is.
+            msg = f"the same scenario ({sc.scenario_id}) as {seen[sc.scenario_id]}"
+            problems.append(Problem(sc.name, None, None, None, msg, "repeated scenario"))
+            continue
+        seen[sc.scenario_id] = sc.name
         for vid, v in sc.vehicles.items():
-            if ids is not None and vid not in ids:
+            if ids is not None and vid not in ids and f"{sc.scenario_id}:{vid}" not in ids:
                 continue
             ctx = _Context(sc, vid, v, cfg, window)
             for run in _runs(sc, v):
@@ -752,7 +871,8 @@ def read_commonroad(
     :class:`~planner.personalization.recordings.RecordSet` (arguments as
     :func:`extract_lane_changes`).
 
-    ``driver`` is the obstacle id, ``timestamp`` the start (s), ``duration`` T (s); the extra
+    ``driver`` is ``SCENARIO:OBSTACLE`` (obstacle ids repeat across scenarios), ``timestamp``
+    the start (s), ``duration`` T (s); the extra
     columns ``sx_10_90`` (m) and ``duration_10_90`` (s) carry the second definition. Incomplete
     lane changes are rejections of kinds :data:`INCOMPLETE_KINDS`.
 
@@ -777,7 +897,7 @@ def records_from(ex: Extraction) -> RecordSet:
         y=np.array([r.sx for r in recs], dtype=np.float64),
         lane_width=np.array([r.sy for r in recs], dtype=np.float64),
         timestamp=np.array([r.t for r in recs], dtype=np.float64),
-        driver=tuple(str(r.obstacle) for r in recs),
+        driver=tuple(f"{r.scenario}:{r.obstacle}" for r in recs),
         source=tuple(r.source for r in recs),
         range_source=tuple(r.range_source for r in recs),
         n_read=ex.n_read,

@@ -15,7 +15,7 @@ from typing import Any, TypeAlias
 import numpy as np
 
 from lc_env.constants import DEFAULT_LANE_WIDTH
-from lc_env.validation import as_config, require_choice, require_int
+from lc_env.validation import as_config, config_to_dict, require_choice, require_int
 from planner.personalization.commonroad import (
     CommonRoadExtractionConfig,
     read_commonroad,
@@ -203,12 +203,19 @@ class ReadOptions:
             object.__setattr__(self, "extraction", as_config("extraction", self.extraction, kind))
 
     def describe(self) -> dict[str, Any]:
-        """The options as the report records them."""
+        """The options as the report records them (the extraction rule's settings too, so two
+        runs that read the same files differently can be told apart)."""
+        extraction = self.extraction
+        if extraction is None and self.data_format != "csv":
+            extraction = ExtractionConfig() if self.data_format == "highd" else (
+                CommonRoadExtractionConfig()
+            )  # fmt: skip
         return {
             "format": self.data_format,
             "driver": None if self.driver is None else str(self.driver),
             "time_window": None if self.time_window is None else [str(t) for t in self.time_window],
             "skip_invalid": bool(self.skip_invalid),
+            "extraction": None if extraction is None else config_to_dict(extraction),
         }
 
 

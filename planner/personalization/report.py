@@ -123,14 +123,24 @@ def _small_data(report: dict) -> list[str]:
     loo, lim = sd["leave_one_out"], sd["limit"]
     lo_kmh, hi_kmh = sd["speed_kmh"]
     law = (
-        "one constant lateral-acceleration limit (degree 0)"
+        "one constant lateral-acceleration limit, degree 0"
         if sd["degree"] == 0
         else f"a degree-{sd['degree']} speed law"
     )
     fallback = (
-        f" (degree {sd['degree_requested']} was asked for; {sd['n']} records support {sd['degree']})"
+        f" (degree {sd['degree_requested']} was asked for; these records support {sd['degree']})"
         if sd["degree"] != sd["degree_requested"]
         else ""
+    )
+    out = report.get("outside_support") or {}
+    share = out.get("b_head_share")
+    elsewhere = "anything outside those speeds" + (
+        ""
+        if share is None
+        else " (the gate keeps the B head there)"
+        if share >= 0.999
+        else f" (the gate still uses the P head on {_fmt(100 * (1 - share), 1)} % of the "
+        "baseline inputs outside the records' support)"
     )
     lines = [
         "## Few records: what they can tell",
@@ -150,7 +160,17 @@ def _small_data(report: dict) -> list[str]:
             f"| {_COMPARED_LABELS.get(key, key)} | {_fmt(m['mean'], 1)} m | {_fmt(m['rmse'], 1)} m "
             f"| {_fmt(m['mae'], 1)} m |"
         )
+    p_rmse, b_rmse = loo["P"]["rmse"], loo["B"]["rmse"]
+    verdict = (
+        "so these records already predict the driver better than the base does"
+        if p_rmse < b_rmse
+        else "so these records do not yet predict the driver better than the base does: "
+        "more records, or the base alone, would serve as well"
+    )
     lines += [
+        "",
+        f"Left out one at a time, the P head's RMSE is {_fmt(p_rmse, 1)} m against the B head's "
+        f"{_fmt(b_rmse, 1)} m, {verdict}.",
         "",
         f"Implied lateral-acceleration limit at {_fmt(lim['speed_kmh'], 0)} km/h (flown as "
         f"the cubic): {_fmt(lim['limit_g'], 3)} g, 95 % bootstrap interval "
@@ -158,9 +178,9 @@ def _small_data(report: dict) -> list[str]:
         + (f", {lim['failed']} failed" if lim["failed"] else "")
         + ").",
         "",
-        f"What the records can tell: the driver's lane-change length at {lo_kmh:.0f}–"
-        f"{hi_kmh:.0f} km/h, to within the interval above. What they cannot: anything outside "
-        "those speeds (the gate keeps the B head there), "
+        f"What the records can tell: the lateral-acceleration limit the driver keeps at "
+        f"{lo_kmh:.0f}–{hi_kmh:.0f} km/h, within the interval above. What they cannot: "
+        f"{elsewhere}, "
         + (
             "whether the driver's limit changes with speed (too few records, or too narrow a "
             "speed range, for a slope), "

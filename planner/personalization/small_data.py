@@ -6,9 +6,10 @@ paper's 80/10/10). A driver's first week may give 5–10. With fewer than that (
 fits on all of them instead, and this module says how much they can tell:
 
 - :func:`supported_degree`: the speed law's degree falls back to what the records support, one
-  coefficient per five records (degree 0, one constant limit, below ten records), and degree 0
-  when their speeds span less than :data:`MIN_SPEED_RATIO` (a slope in speed is not
-  identifiable then);
+  coefficient per five records (degree 0, one constant limit, below ten records) and per two
+  distinct speeds, and degree 0 when the middle half of their speeds spans less than a factor
+  :data:`MIN_SPEED_RATIO` (a slope in speed is not identifiable then, whatever one outlier says);
+  this applies to every personalization, split or not;
 - :func:`leave_one_out`: each record predicted by the P head refitted on the others, beside the
   base's B head and the paper's Benchmarks 1–3 (which do not learn from the records, so their
   error on each record is already out of sample);
@@ -43,8 +44,8 @@ __all__ = [
 MIN_SMALL_RECORDS = MIN_GATE_RECORDS
 """Fewest records personalization accepts at all (the gate needs five personal rows)."""
 
-MIN_SPEED_RATIO = 1.25
-"""Fastest / slowest record speed below which the speed law is a constant (degree 0)."""
+MIN_SPEED_RATIO = 1.1
+"""Upper / lower quartile of the records' speeds below which the speed law is a constant."""
 
 BOOTSTRAP_SAMPLES = 500
 """Resamples of the limit's bootstrap interval."""
@@ -54,11 +55,13 @@ COMPARED = ("benchmark-1", "benchmark-2", "benchmark-3")
 
 
 def supported_degree(X: np.ndarray, requested: int) -> int:
-    """The speed-law degree ``n`` records (inputs ``X`` (n, 3)) support, at most ``requested``."""
-    n = len(X)
-    degree = min(int(requested), max(0, n // 5 - 1))
+    """The speed-law degree the records with inputs ``X`` (n, 3) support, at most ``requested``
+    (module docstring for the rule)."""
     speeds = X[:, 0]
-    if float(speeds.max()) < MIN_SPEED_RATIO * float(speeds.min()):
+    distinct = len(np.unique(np.round(speeds, 2)))  # to the cm/s
+    degree = min(int(requested), max(0, len(X) // 5 - 1), max(0, distinct // 2 - 1))
+    low, high = np.percentile(speeds, [25, 75])
+    if float(high) < MIN_SPEED_RATIO * float(low):
         degree = 0
     return degree
 

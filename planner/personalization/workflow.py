@@ -125,11 +125,17 @@ def _require_enough(records: RecordSet, config: PersonalizeConfig) -> bool:
     s = records.summary()
     reasons = s["rejection_reasons"]
     incomplete = sum(reasons.get(k, 0) for k in INCOMPLETE_KINDS)
+    if n == 0 and s["read"] and s["unselected"] == s["read"]:
+        raise ValueError(
+            f"no lane change selected: all {s['read']} seen belong to other drivers or lie "
+            "outside the time window"
+        )
     if n == 0 and incomplete:
         raise ValueError(
             f"no complete lane change in the data: {incomplete} incomplete one"
-            f"{'s' if incomplete != 1 else ''} (cut off by a scenario's start or end) and "
-            f"{s['rejected'] - incomplete} other rejected of {s['read']} seen"
+            f"{'s' if incomplete != 1 else ''} (cut off by a scenario's start or end), "
+            f"{s['rejected'] - incomplete} other rejected and {s['unselected']} not selected, "
+            f"of {s['read']} seen"
         )
     if n < MIN_SMALL_RECORDS:
         raise ValueError(
@@ -228,7 +234,8 @@ class _Run:
                 "seed": self.seed,
                 "fitted_on_all": sp.small is not None,
             },
-            "p_head": _p_head_report(planner, self.splits.train),
+            "p_head": _p_head_report(planner, self.splits.train)
+            | {"degree_requested": self.config.physics_degree},
             "gate": {
                 "method": planner.gate.method,
                 "tau": planner.tau,
@@ -320,8 +327,9 @@ def personalize_from_records(
         baseline = (baseline or BaselineData()).completed(base_planner)
         assert baseline.val is not None and baseline.test is not None  # completed() fills both
         splits = _splits(records, small, base_planner, config, baseline.val, seed)
-        if splits.small is not None:  # the degree the few records support
-            train_config = replace(train_config, physics_degree=splits.small["degree"])
+        # The speed law's degree falls back to what the training records support.
+        degree = supported_degree(splits.train.X, config.physics_degree)
+        train_config = replace(train_config, physics_degree=degree)
         train, val = splits.train, splits.val
         planner = personalize(
             base_planner,

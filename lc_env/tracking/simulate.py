@@ -1,0 +1,486 @@
+"""Driving planned lane changes: N vehicles at once on a CommonRoad model, tracked by
+:mod:`lc_env.tracking.controller`, and the figures of what the vehicles did.
+
+Each lane change starts on the old lane's centre line (y = 0), heading along the road at V_s
+with the steering straight, and follows the planned path y(x) = S_y s(x / S_x) (the family's
+shape; y = 0 before the start and S_y after the end) with the model's reference point: the
+centre of gravity for the single-track model (``"st"``), the rear axle for the kinematic one
+(``"ks"``, as CommonRoad defines them). The speed is held at V_s. Every vehicle is integrated
+with classic RK4 at the control step ``dt`` (inputs held over the step) for the planned duration
+T = S_x / V_s plus ``settle_window``; the batch is sorted by T and run in chunks, so short lane
+changes do not wait for long ones.
+
+The figures, per lane change (:class:`Driven`):
+
+- ``peak_lateral_accel``, ``rms_lateral_accel``: the lateral acceleration of the centre of
+  gravity along the body's lateral axis (what a passenger's lateral accelerometer reads),
+  :func:`lc_env.tracking.vehicles.lateral_acceleration`: a_y = v̇ sin β + v cos β (β̇ + ψ̇) for
+  ``"st"``, v ψ̇ + b ψ̈ for ``"ks"``, m/s²; the RMS over the driven duration;
+- ``lateral_jerk``: peak |Δa_y / Δt| of a_y sampled at 10 Hz (the stated filter: at the
+  integration step the cubic's a_y steps give a jerk of the step over ``dt``, which says more
+  about ``dt`` than about the vehicle), m/s³;
+- ``settle_time``: from the start until the reference point is within 0.1 m and 0.5° of the
+  target lane's centre line for good, s; ``duration``: max(T, settle_time), the driven duration;
+- ``max_lateral_tracking_error`` (m), ``max_steering_angle`` (rad), ``max_steering_rate``
+  (rad/s, as applied), ``steering_saturated`` (the controller asked for more than the vehicle's
+  steering angle or rate limit);
+- ``ok``: settled inside the window and never diverged (lateral error above
+  ``lateral_bound``, or a non-finite state). A diverged lane change is frozen where it diverged
+  and flagged; its figures are those up to there, never NaN.
+- ``physical``: the driven peak is at most 0.8 g. The models' tyres are linear with no
+  friction limit, so anything above that is not what a car would do.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from lc_env.constants import G
+from lc_env.families import Family
+from lc_env.families import family as _family
+from lc_env.tracking.controller import (
+    MODELS,
+    ControllerConfig,
+    controller_config,
+    gains,
+)
+from lc_env.tracking.vehicles import (
+    ks_dynamics,
+    lateral_acceleration,
+    st_dynamics,
+    vehicle_parameters,
+)
+from lc_env.validation import as_float_array, require_choice
+
+__all__ = [
+    "TrackingConfig",
+    "Driven",
+    "Trace",
+    "tracking_config",
+    "track",
+    "SETTLE_LATERAL",
+    "SETTLE_HEADING",
+    "PHYSICAL_LIMIT",
+    "JERK_SAMPLE",
+]
+
+SETTLE_LATERAL = 0.1
+"""Settled: within this distance of the target lane's centre line, m."""
+SETTLE_HEADING = math.radians(0.5)
+"""Settled: within this heading of the road's, rad."""
+PHYSICAL_LIMIT = 0.8 * G
+"""Driven peaks above this (m/s²) are beyond what linear tyres with no friction limit say."""
+JERK_SAMPLE = 0.1
+"""The jerk is the difference quotient of a_y sampled every this many seconds."""
+_CHUNK = 4096
+_DT_RANGE = (1e-4, 0.05)
+"""Control steps accepted, s: beyond 50 ms RK4 on the single-track model's fast lateral modes
+at low speed is unstable or inaccurate (the convergence test in tests/test_tracking.py)."""
+
+
+@dataclass(frozen=True)
+class TrackingConfig:
+    """How a planned lane change is driven.
+
+    Attributes:
+        model: ``"st"`` (dynamic single-track, the default) or ``"ks"`` (kinematic).
+        vehicle: a parameter set's name (``"bmw320i"``, ``"ford_escort"``, ``"vw_vanagon"``:
+            :data:`lc_env.tracking.vehicles.VEHICLES`), a
+            :class:`~lc_env.tracking.vehicles.VehicleParameters` or a mapping of its fields.
+        dt: control and integration step, s.
+        settle_window: time simulated after the planned end, s.
+        lateral_bound: a lateral tracking error above this (m) is a diverged lane change.
+        controller: :class:`~lc_env.tracking.controller.ControllerConfig` (or a mapping).
+    """
+
+    model: str = "st"
+    vehicle: Any = "bmw320i"
+    dt: float = 0.01
+    settle_window: float = 3.0
+    lateral_bound: float = 2.0
+    controller: Any = field(default_factory=ControllerConfig)
+
+    def __post_init__(self) -> None:
+        require_choice("model", self.model, MODELS)
+        object.__setattr__(self, "vehicle", vehicle_parameters(self.vehicle))
+        object.__setattr__(self, "controller", controller_config(self.controller))
+        for name, lo, hi in (
+            ("dt", *_DT_RANGE),
+            ("settle_window", 0.5, 60.0),
+            ("lateral_bound", 0.1, 100.0),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{name} must be a number, got {value!r}")
+            if not lo <= value <= hi:
+                raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {value!r}")
+            object.__setattr__(self, name, float(value))
+
+    @property
+    def name(self) -> str:
+        """A short label: model, vehicle and, with an actuator lag, its time constant."""
+        lag = self.controller.actuator_lag
+        return f"{self.model}/{self.vehicle.name}" + (f"/lag {lag:g} s" if lag else "")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings as plain JSON values (the vehicle by name when it is a named set)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "vehicle":
+                value = value.to_dict()
+            elif f.name == "controller":
+                value = {g.name: getattr(value, g.name) for g in fields(value)}
+            out[f.name] = value
+        return out
+
+
+def tracking_config(value: object) -> TrackingConfig | None:
+    """``value`` as the environments take it: None (no tracking), ``"ks"`` or ``"st"`` (the
+    default settings on that model), a :class:`TrackingConfig`, or a mapping of its fields."""
+    if value is None:
+        return None
+    if isinstance(value, TrackingConfig):
+        return value
+    if isinstance(value, str):
+        require_choice("tracking", value, MODELS)
+        return TrackingConfig(model=value)
+    if isinstance(value, Mapping):
+        names = {f.name for f in fields(TrackingConfig)}
+        unknown = sorted(set(value) - names)
+        if unknown:
+            raise ValueError(
+                f"tracking: unknown key(s) {', '.join(map(repr, unknown))}; valid: "
+                f"{', '.join(sorted(names))}"
+            )
+        return TrackingConfig(**value)
+    raise ValueError(
+        f"tracking must be None, 'ks', 'st', a TrackingConfig or a mapping of its fields, "
+        f"got {value!r}"
+    )
+
+
+@dataclass(frozen=True)
+class Driven:
+    """What the vehicles did; every array has shape (N,), in the order of the inputs (module
+    docstring for each figure)."""
+
+    peak_lateral_accel: np.ndarray
+    rms_lateral_accel: np.ndarray
+    lateral_jerk: np.ndarray
+    duration: np.ndarray
+    settle_time: np.ndarray
+    max_lateral_tracking_error: np.ndarray
+    max_steering_angle: np.ndarray
+    max_steering_rate: np.ndarray
+    steering_saturated: np.ndarray
+    ok: np.ndarray
+    physical: np.ndarray
+
+    def row(self, i: int) -> dict[str, float | bool]:
+        """Lane change ``i``'s figures as Python floats and bools."""
+        out: dict[str, float | bool] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)[i]
+            out[f.name] = bool(v) if v.dtype == np.bool_ else float(v)
+        return out
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Time series of one chunk's lane changes (for drawing and tests): ``t`` (T,) s, and
+    (T, N) arrays ``x``, ``y`` (reference point, m), ``heading`` (rad), ``steering`` (rad),
+    ``lateral_accel`` (m/s²), ``lateral_error`` (m)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    steering: np.ndarray
+    lateral_accel: np.ndarray
+    lateral_error: np.ndarray
+
+
+class _Path:
+    """The planned paths y(x) of a chunk, vectorised: ``sx``, ``sy`` (n,)."""
+
+    def __init__(self, fam: Family, sx: np.ndarray, sy: np.ndarray) -> None:
+        self.fam, self.sx, self.sy = fam, sx, sy
+
+    def eval(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(y, y', y'') at x, (n,) or (n, M) (row i on path i): the shape inside [0, S_x],
+        straight lines outside."""
+        sx, sy = (self.sx, self.sy) if x.ndim == 1 else (self.sx[:, None], self.sy[:, None])
+        r = x / sx
+        inside = (r > 0.0) & (r < 1.0)
+        rc = np.clip(r, 0.0, 1.0)
+        y = sy * self.fam.shape(rc, 0)
+        dy = np.where(inside, sy / sx * self.fam.shape(rc, 1), 0.0)
+        ddy = np.where(inside, sy / sx**2 * self.fam.shape(rc, 2), 0.0)
+        return y, dy, ddy
+
+    def curvature(self, x: np.ndarray) -> np.ndarray:
+        """κ (1/m, positive to the left) of the paths at x (n,)."""
+        _, dy, ddy = self.eval(x)
+        return ddy / (1.0 + dy * dy) ** 1.5
+
+    def foot(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """x of the point of the path nearest (X, Y): two Newton steps from x = X."""
+        xp = X.copy()
+        for _ in range(2):
+            y, dy, ddy = self.eval(xp)
+            F = (xp - X) + (y - Y) * dy
+            dF = 1.0 + dy * dy + (y - Y) * ddy
+            xp = xp - F / np.where(np.abs(dF) > 1e-9, dF, 1.0)
+        return xp
+
+
+def _dynamics(model: str) -> Any:
+    return st_dynamics if model == "st" else ks_dynamics
+
+
+def _checked(name: str, value: object, n: int | None = None) -> np.ndarray:
+    arr = np.asarray(as_float_array(name, value), dtype=np.float64).reshape(-1)
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if n is not None and arr.size == 1 and n > 1:
+        arr = np.full(n, float(arr[0]))
+    return arr
+
+
+def track(
+    speed: object,
+    sx: object,
+    sy: object,
+    family: str | Family = "cubic",
+    config: TrackingConfig | Mapping[str, Any] | str | None = None,
+    *,
+    trace: bool = False,
+) -> Driven | tuple[Driven, Trace]:
+    """Drive N planned lane changes (module docstring).
+
+    Args:
+        speed: V_s, m/s, (N,) (> 0.5).
+        sx: S_x, m, (N,) or one value (> 0).
+        sy: S_y, m, (N,) or one value (signed: positive is a change to the left).
+        family: ``"cubic"`` or ``"quintic"``.
+        config: a :class:`TrackingConfig`, a mapping of its fields, ``"st"`` / ``"ks"``, or
+            None for the default (ST, BMW 320i).
+        trace: also return the time series (one chunk only: N ≤ 4,096).
+
+    Returns:
+        :class:`Driven` (and :class:`Trace` with ``trace``).
+    """
+    cfg = tracking_config("st" if config is None else config)
+    assert cfg is not None
+    fam = _family(family)
+    v = _checked("speed", speed)
+    n = v.size
+    sx_a, sy_a = _checked("sx", sx, n), _checked("sy", sy, n)
+    if not sx_a.size == sy_a.size == n:
+        raise ValueError(f"speed, sx and sy must have one shape, got {n}, {sx_a.size}, {sy_a.size}")
+    if (v <= 0.5).any():
+        raise ValueError(f"speed must be > 0.5 m/s, got {float(v.min())!r}")
+    if (sx_a <= 0).any():
+        raise ValueError(f"sx must be > 0, got {float(sx_a.min())!r}")
+    if trace and n > _CHUNK:
+        raise ValueError(f"trace: at most {_CHUNK} lane changes, got {n}")
+    order = np.argsort(sx_a / v, kind="stable")
+    parts: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []
+    last_trace = None
+    for start in range(0, n, _CHUNK):
+        idx = order[start : start + _CHUNK]
+        out, tr = _run(cfg, fam, v[idx], sx_a[idx], sy_a[idx], trace)
+        parts.append((idx, out))
+        last_trace = tr
+    result = {}
+    for f in fields(Driven):
+        dtype = bool if f.name in ("steering_saturated", "ok", "physical") else np.float64
+        arr = np.empty(n, dtype=dtype)
+        for idx, out in parts:
+            arr[idx] = out[f.name]
+        result[f.name] = arr
+    driven = Driven(**result)
+    if trace:
+        assert last_trace is not None
+        return driven, last_trace
+    return driven
+
+
+class _Law:
+    """The control law of a chunk (module docstring of :mod:`lc_env.tracking.controller`): the
+    gains and steady-state map at each vehicle's speed, and the limits it keeps to."""
+
+    def __init__(self, cfg: TrackingConfig, speed: np.ndarray) -> None:
+        p = cfg.vehicle
+        self.model, self.dt = cfg.model, cfg.dt
+        self.lag = cfg.controller.actuator_lag
+        sched = gains(cfg.model, p, cfg.dt, cfg.controller)
+        self.K, self.g, self.C = sched.at(speed)
+        self.nodes = sched.nodes
+        self.steer = (p.steering_min, p.steering_max)
+        self.rate = (p.steering_rate_min, p.steering_rate_max)
+
+    def command(
+        self,
+        x: np.ndarray,
+        e_y: np.ndarray,
+        e_psi: np.ndarray,
+        ahead: np.ndarray,
+        delta_c: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(steering rate to apply (n,) rad/s, the new commanded angle (n,) rad, whether the
+        controller asked for more than a limit (n,) bool) at states ``x`` with path errors
+        ``e_y`` (m), ``e_psi`` (rad), and the path's curvature (1/m) at the preview nodes
+        ``ahead`` (n, M), the first being now."""
+        g, dt, lag = self.g, self.dt, self.lag
+        kappa = ahead[:, 0]
+        delta = x[:, 2]
+        g_delta = g[:, -1]
+        z = [e_y - kappa * g[:, 0], e_psi - kappa * g[:, 1]]
+        if self.model == "st":
+            z += [x[:, 5] - kappa * g[:, 2], x[:, 6] - kappa * g[:, 3]]
+        z.append(delta - kappa * g_delta)
+        if lag > 0:
+            z.append(delta_c - kappa * g_delta)
+        # Feedback on the deviation from steady cornering, and the optimal preview feedforward.
+        u_cmd = np.einsum("ij,ij->i", self.C, ahead) - np.einsum("ij,ij->i", self.K, np.stack(z, 1))
+        (s_min, s_max), (r_min, r_max) = self.steer, self.rate
+        rate = np.clip(u_cmd, r_min, r_max)
+        if lag > 0:
+            target = delta_c + rate * dt
+            sat = (u_cmd != rate) | (target > s_max) | (target < s_min)
+            delta_c = np.clip(target, s_min, s_max)
+            return np.clip((delta_c - delta) / lag, r_min, r_max), delta_c, sat
+        target = delta + rate * dt
+        step_to = np.clip(target, s_min, s_max)
+        return (step_to - delta) / dt, step_to, (u_cmd != rate) | (step_to != target)
+
+
+class _Figures:
+    """The running figures of a chunk's lane changes (module docstring), updated each step for
+    those still running."""
+
+    def __init__(self, n: int, sy: np.ndarray, T: np.ndarray, jerk_every: int, dt: float) -> None:
+        self.sy, self.T, self.jerk_every, self.dt = sy, T, jerk_every, dt
+        self.peak, self.sq_sum, self.sq_at_settle = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.sq_at_T = np.full(n, np.nan)
+        self.last_out, self.jerk, self.a_sample = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.max_err, self.max_delta, self.max_rate = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.saturated = np.zeros(n, dtype=bool)
+
+    def update(
+        self, k: int, live: np.ndarray, a_y: np.ndarray, e_y: np.ndarray, x: np.ndarray,
+        rate: np.ndarray, sat: np.ndarray,
+    ) -> None:  # fmt: skip
+        """Step ``k``: lateral acceleration a_y, lateral error e_y, states x, applied rate."""
+        dt, t = self.dt, k * self.dt
+        self.peak = np.where(live, np.maximum(self.peak, np.abs(a_y)), self.peak)
+        self.max_err = np.where(live, np.maximum(self.max_err, np.abs(e_y)), self.max_err)
+        self.max_delta = np.where(live, np.maximum(self.max_delta, np.abs(x[:, 2])), self.max_delta)
+        self.max_rate = np.where(live, np.maximum(self.max_rate, np.abs(rate)), self.max_rate)
+        self.saturated |= live & sat
+        if k % self.jerk_every == 0:
+            if k > 0:
+                j = np.abs(a_y - self.a_sample) / (self.jerk_every * dt)
+                self.jerk = np.where(live, np.maximum(self.jerk, j), self.jerk)
+            self.a_sample = a_y
+        inside = (np.abs(x[:, 1] - self.sy) <= SETTLE_LATERAL) & (np.abs(x[:, 4]) <= SETTLE_HEADING)
+        out_now = live & ~inside
+        sq_next = self.sq_sum + a_y * a_y * dt
+        self.last_out = np.where(out_now, t + dt, self.last_out)
+        self.sq_at_settle = np.where(out_now, sq_next, self.sq_at_settle)
+        first_past_T = live & np.isnan(self.sq_at_T) & (t + dt >= self.T)
+        self.sq_at_T = np.where(first_past_T, sq_next, self.sq_at_T)
+        self.sq_sum = np.where(live, sq_next, self.sq_sum)
+
+    def result(self, t_end: np.ndarray, diverged: np.ndarray) -> dict[str, np.ndarray]:
+        """The figures of :class:`Driven`, as arrays."""
+        duration = np.maximum(self.T, self.last_out)
+        at_T = np.where(np.isnan(self.sq_at_T), self.sq_sum, self.sq_at_T)
+        sq = np.where(self.last_out > self.T, self.sq_at_settle, at_T)
+        return {
+            "peak_lateral_accel": self.peak,
+            "rms_lateral_accel": np.sqrt(sq / duration),
+            "lateral_jerk": self.jerk,
+            "duration": duration,
+            "settle_time": self.last_out,
+            "max_lateral_tracking_error": self.max_err,
+            "max_steering_angle": self.max_delta,
+            "max_steering_rate": self.max_rate,
+            "steering_saturated": self.saturated,
+            "ok": ~diverged & (self.last_out < t_end - self.dt),
+            "physical": self.peak <= PHYSICAL_LIMIT,
+        }
+
+
+_TRACE_KEYS = ("x", "y", "heading", "steering", "lateral_accel", "lateral_error")
+
+
+def _path_errors(path: _Path, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(foot point's x (n,) m, lateral error e_y (n,) m, heading error e_ψ (n,) rad) of the
+    reference points of states ``x`` against their paths."""
+    X, Y = x[:, 0], x[:, 1]
+    xp = path.foot(X, Y)
+    yp, dyp, _ = path.eval(xp)
+    theta = np.arctan(dyp)
+    e_y = -(X - xp) * np.sin(theta) + (Y - yp) * np.cos(theta)
+    return xp, e_y, x[:, 4] - theta
+
+
+def _run(
+    cfg: TrackingConfig,
+    fam: Family,
+    v0: np.ndarray,
+    sx: np.ndarray,
+    sy: np.ndarray,
+    want_trace: bool,
+) -> tuple[dict[str, np.ndarray], Trace | None]:
+    """One chunk of lane changes: the vectorised control loop."""
+    p, dt = cfg.vehicle, cfg.dt
+    f = _dynamics(cfg.model)
+    path = _Path(fam, sx, sy)
+    n = v0.size
+    law = _Law(cfg, v0)
+    T = sx / v0
+    t_end = T + cfg.settle_window
+    steps = int(math.ceil(float(t_end.max()) / dt))
+    figures = _Figures(n, sy, T, max(1, int(round(JERK_SAMPLE / dt))), dt)
+    # State: ST [x, y, δ, v, ψ, ψ̇, β]; KS [x, y, δ, v, ψ]: on the old lane, straight, at V_s.
+    x = np.zeros((n, 7 if cfg.model == "st" else 5))
+    x[:, 3] = v0
+    delta_c = np.zeros(n)  # commanded steering angle (the actuator's input, with a lag)
+    u = np.zeros((n, 2))
+    diverged = np.zeros(n, dtype=bool)
+    rec: dict[str, list[np.ndarray]] = {key: [] for key in _TRACE_KEYS}
+    for k in range(steps + 1):
+        live = (k * dt <= t_end) & ~diverged
+        xp, e_y, e_psi = _path_errors(path, x)
+        # The path's curvature now and at the preview nodes ahead (at the vehicle's speed).
+        ahead = path.curvature(xp[:, None] + x[:, 3:4] * law.nodes[None, :])  # (n, M)
+        rate, delta_c, sat = law.command(x, e_y, e_psi, ahead, delta_c)
+        u[:, 0] = rate
+        u[:, 1] = cfg.controller.speed_gain * (v0 - x[:, 3])
+        # RK4, its first stage also giving this instant's lateral acceleration.
+        k1 = f(x, u, p)
+        a_y = lateral_acceleration(x, k1, p)
+        k2 = f(x + 0.5 * dt * k1, u, p)
+        k3 = f(x + 0.5 * dt * k2, u, p)
+        k4 = f(x + dt * k3, u, p)
+        x_new = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        figures.update(k, live, a_y, e_y, x, rate, sat)
+        if want_trace:
+            for key, val in zip(_TRACE_KEYS, (x[:, 0], x[:, 1], x[:, 4], x[:, 2], a_y, e_y)):
+                rec[key].append(val.copy())
+        bad = live & ((np.abs(e_y) > cfg.lateral_bound) | ~np.isfinite(x_new).all(axis=1))
+        diverged |= bad
+        x = np.where((live & ~bad)[:, None], x_new, x)
+    tr = None
+    if want_trace:
+        tr = Trace(np.arange(steps + 1) * dt, *(np.array(rec[key]) for key in _TRACE_KEYS))
+    return figures.result(t_end, diverged), tr

@@ -1,0 +1,139 @@
+"""Planned lane changes driven on the CommonRoad vehicle models by the tracking controller."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from lc_env.families import family
+from lc_env.optimum import optimal_sx
+from lc_env.profiles import PROFILE_LIMITS
+from lc_env.tracking.controller import ControllerConfig, gains, lateral_model
+from lc_env.tracking.simulate import SETTLE_LATERAL, TrackingConfig, track, tracking_config
+from lc_env.tracking.vehicles import st_dynamics, vehicle_parameters
+
+KMH = np.array([20.0, 60.0, 120.0])
+V = KMH / 3.6
+SY = 3.5
+
+
+def _optimum(fam: str, profile: str) -> np.ndarray:
+    return optimal_sx(V, 5.0, 1e4, PROFILE_LIMITS[profile], SY, family=fam)
+
+
+def _planned_peak(fam: str, sx: np.ndarray) -> np.ndarray:
+    return family(fam).peak_accel * SY * V**2 / sx**2
+
+
+@pytest.mark.parametrize("profile", ["baseline", "comfort"])
+def test_the_quintic_is_driven_as_planned_on_the_bmw(profile):
+    sx = _optimum("quintic", profile)
+    d = track(V, sx, SY, "quintic", "st")
+    excess = d.peak_lateral_accel / _planned_peak("quintic", sx) - 1.0
+    assert np.all(np.abs(excess) < 0.05), excess
+    assert np.all(d.max_lateral_tracking_error <= 0.05), d.max_lateral_tracking_error
+    assert d.ok.all() and d.physical.all() and not d.steering_saturated.any()
+    assert np.all(d.max_steering_rate < vehicle_parameters("bmw320i").steering_rate_max)
+    # It settles in the target lane about when the plan ends, and the figures are finite.
+    assert np.all(d.duration >= sx / V) and np.all(d.duration < sx / V + 1.0)
+    for name in ("rms_lateral_accel", "lateral_jerk", "settle_time"):
+        assert np.isfinite(getattr(d, name)).all(), name
+
+
+def test_the_cubic_asks_more_of_the_steering_than_the_quintic():
+    cubic = track(V, _optimum("cubic", "baseline"), SY, "cubic", "st")
+    quintic = track(V, _optimum("quintic", "baseline"), SY, "quintic", "st")
+    # Its curvature steps at both ends: the filtered jerk and the steering rate are higher.
+    assert np.all(cubic.lateral_jerk > quintic.lateral_jerk)
+    assert np.all(cubic.max_steering_rate > quintic.max_steering_rate)
+
+
+def test_the_step_converges():
+    sx = _optimum("quintic", "baseline")
+    fine = track(V, sx, SY, "quintic", {"dt": 0.005})
+    coarse = track(V, sx, SY, "quintic", {"dt": 0.01})
+    assert coarse.peak_lateral_accel == pytest.approx(fine.peak_lateral_accel, rel=0.01)
+    assert coarse.duration == pytest.approx(fine.duration, abs=0.02)
+
+
+def test_kinematic_model_and_an_actuator_lag_track_too():
+    sx = _optimum("quintic", "baseline")
+    ks = track(V, sx, SY, "quintic", "ks")
+    lag = track(V, sx, SY, "quintic", {"controller": {"actuator_lag": 0.1}})
+    for d in (ks, lag):
+        assert d.ok.all() and np.all(d.max_lateral_tracking_error < 0.2)
+    planned = _planned_peak("quintic", sx)
+    assert np.all(np.abs(ks.peak_lateral_accel / planned - 1.0) < 0.1)
+
+
+def test_left_and_right_mirror_each_other_and_runs_repeat():
+    sx = _optimum("cubic", "baseline")
+    left = track(V, sx, SY, "cubic")
+    right = track(V, sx, -SY, "cubic")
+    np.testing.assert_allclose(left.peak_lateral_accel, right.peak_lateral_accel, rtol=1e-9)
+    again = track(V, sx, SY, "cubic")
+    assert np.array_equal(left.peak_lateral_accel, again.peak_lateral_accel)
+
+
+def test_order_and_chunks_do_not_change_a_lane_change():
+    rng = np.random.default_rng(0)
+    v = rng.uniform(15.0, 33.0, 50)
+    sx = rng.uniform(40.0, 120.0, 50)
+    all_at_once = track(v, sx, SY, "quintic")
+    one = track(v[17:18], sx[17:18], SY, "quintic")
+    assert all_at_once.row(17) == pytest.approx(one.row(0), rel=1e-9)
+
+
+def test_an_impossible_lane_change_is_flagged_not_nan():
+    # 5 m at 120 km/h: far beyond the steering rate and any tyre
+    d = track([33.3], [5.0], SY, "cubic")
+    row = d.row(0)
+    assert row["steering_saturated"] and not row["physical"] or not row["ok"]
+    assert all(math.isfinite(v) for k, v in row.items() if isinstance(v, float))
+
+
+def test_trace_follows_the_path():
+    sx = _optimum("quintic", "baseline")[1:2]
+    d, tr = track(V[1:2], sx, SY, "quintic", trace=True)
+    assert tr.y.shape == (len(tr.t), 1)
+    assert abs(tr.y[-1, 0] - SY) <= SETTLE_LATERAL
+    assert np.max(np.abs(tr.lateral_error)) == pytest.approx(d.max_lateral_tracking_error[0])
+
+
+def test_the_design_model_is_the_plants_own():
+    p = vehicle_parameters("bmw320i")
+    A, B, g = lateral_model("st", p, 20.0)
+    z = np.array([0.0, 0.0, 0.05, 0.01, 0.02])  # ψ̇, β, δ
+    x = np.array([[0.0, 0.0, z[4], 20.0, 0.0, z[2], z[3]]])
+    f = st_dynamics(x, np.zeros((1, 2)), p)[0]
+    np.testing.assert_allclose((A @ z)[2:4], f[5:7], rtol=1e-9)
+    # Steady cornering: the steady state per unit curvature makes ψ̈ = β̇ = 0.
+    kappa = 0.01
+    xs = np.array([[0.0, 0.0, kappa * g[4], 20.0, 0.0, kappa * g[2], kappa * g[3]]])
+    np.testing.assert_allclose(st_dynamics(xs, np.zeros((1, 2)), p)[0, 5:7], 0.0, atol=1e-9)
+    sched = gains("st", p, 0.01)
+    K, _, C = sched.at(np.array([20.0]))
+    assert K.shape == (1, 5) and abs(C.sum()) < 1e-9  # a steady curvature needs no feedforward
+
+
+def test_bad_settings_are_refused():
+    for value, needle in (
+        ("mb", "tracking must be one of"),
+        ({"vehicle": "tesla"}, "vehicle"),
+        ({"dt": 0.2}, "dt must be in"),
+        ({"bogus": 1}, "unknown key"),
+        ({"controller": {"actuator_lag": -0.1}}, "actuator_lag"),
+        (3, "tracking must be None"),
+    ):
+        with pytest.raises(ValueError, match=needle):
+            tracking_config(value)
+    assert tracking_config(None) is None
+    assert tracking_config("ks") == TrackingConfig(model="ks")
+    with pytest.raises(ValueError, match="preview"):
+        ControllerConfig(preview=10.0)
+    with pytest.raises(ValueError, match="speed must be > 0.5"):
+        track([0.1], [50.0], SY)
+    with pytest.raises(ValueError, match="sx must be finite"):
+        track([20.0], [np.nan], SY)
