@@ -138,6 +138,14 @@ SECTIONS: tuple[Section, ...] = (
              {"realism": "r.json"}),),
     ),
     Section(
+        "peer_control",
+        "commonroad-control's PID and MPC beside our tracking controller on the same paths",
+        (Run(_script("peer_control", "--json", "{tmp}/c.json"),
+             _script("peer_control", "--quick", "--json", "{tmp}/c.json"),
+             {"peer_control": "c.json"}),),
+        timing=True,  # it reports wall times per lane change beside the figures
+    ),
+    Section(
         "closed_loop",
         "collisions of constant-speed-safe lane changes when highway traffic reacts",
         (Run(_script("closed_loop", "--n", "300", "--json", "{tmp}/c.json"),
@@ -359,6 +367,14 @@ SECTIONS: tuple[Section, ...] = (
              _script("vector_env_speed", "--num-envs", "64", "--steps", "5", "--single", "200",
                      "--repeat", "1", "--json", "{tmp}/v.json"),
              {"speed": "v.json"}, ok_codes=(0, 1)),),
+        timing=True,
+    ),
+    Section(
+        "tracking_targets",
+        "planned against driven lane changes on the ST model (BMW 320i), and the tracking's speed",
+        (Run(_script("tracking_targets", "--json", "{tmp}/t.json"),
+             _script("tracking_targets", "--quick", "--json", "{tmp}/t.json"),
+             {"targets": "t.json"}, ok_codes=(0, 1)),),
         timing=True,
     ),
     Section(

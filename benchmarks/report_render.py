@@ -927,6 +927,14 @@ def _realism_table(r: dict) -> str:
     return _renderer_module("realism").table(r["realism"]["results"])
 
 
+def _peer_control_table(r: dict) -> str:
+    return _renderer_module("peer_control").table(r["peer_control"]["results"])
+
+
+def _tracking_table(r: dict) -> str:
+    return _renderer_module("tracking_targets").table(r["targets"]["results"])
+
+
 BLOCKS: dict[str, dict[str, Callable[[dict], str]]] = {
     "main_study": {"headline": main_headline, "table": main_table, "paper": main_paper},
     "highway_study": {"table": highway_table},
@@ -958,6 +966,8 @@ BLOCKS: dict[str, dict[str, Callable[[dict], str]]] = {
     "scenarios": {"table": scenarios_table},
     "closed_loop": {"table": closed_loop_table},
     "realism": {"table": _realism_table},
+    "peer_control": {"table": _peer_control_table},
+    "tracking_targets": {"table": _tracking_table},
 }
 """Section → block name → the function making the block from the section's ``results``."""
 

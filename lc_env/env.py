@@ -54,7 +54,7 @@ RESET_OPTIONS = ("scenario",)
 
 _SI_SPACE = observation_space("si")
 
-_CONFIG_KWARGS = ("reward_config", "gap_acceptance", "highway_config")
+_CONFIG_KWARGS = ("reward_config", "gap_acceptance", "highway_config", "tracking")
 """Keywords that take a config dataclass or a mapping of its fields."""
 
 
@@ -259,6 +259,7 @@ class LaneChangeEnv(gym.Env):
         highway_config: Any = None,
         observation: str = "si",
         family: str = "cubic",
+        tracking: Any = None,
     ) -> None:
         super().__init__()
         self.traffic = require_choice("traffic", traffic, TRAFFIC_SOURCES)
@@ -275,6 +276,11 @@ class LaneChangeEnv(gym.Env):
         self.family = _family(family)
         # The scalar fast paths take None for the cubic: the paper's formulas, bit for bit.
         self._fam_one = None if self.family is CUBIC else self.family
+        self.tracking: Any = None  # None: the planned curve is scored (the paper's setting)
+        if tracking is not None:
+            from lc_env.tracking.simulate import tracking_config
+
+            self.tracking = tracking_config(tracking)
 
         self._sampler: HighwayScenarioSampler | None = None
         if self.traffic == "highway":
@@ -452,7 +458,29 @@ class LaneChangeEnv(gym.Env):
             "speed": sc.speed,
             "crashed": safety["collision"],
         }
+        if self.tracking is not None:
+            return self._driven(sc, sx, safety, info)
         return float(s["reward"]), info, safety
+
+    def _driven(
+        self, sc: Scenario, sx: float, safety: dict[str, Any], info: dict[str, Any]
+    ) -> tuple[float, dict[str, Any], dict[str, Any]]:
+        """The lane change driven on the vehicle model (:mod:`lc_env.tracking.scores`): the
+        driven figures join ``info`` and the reward scores them."""
+        from lc_env.tracking.scores import driven_info, driven_reward
+        from lc_env.tracking.simulate import track
+
+        sy = sc.direction * sc.lane_width
+        d, trace = track([sc.speed], [sx], [sy], self.family, self.tracking, trace=True)
+        # What render() draws beside the plan: the driven path of the tracked point, in the
+        # lane-change frame (x from its start, y from the old lane's centre), m.
+        safety = {**safety, "driven_path": (trace.x[:, 0].copy(), trace.y[:, 0].copy())}
+        reward = driven_reward(
+            d, self.a_lim, self.lane_width, safety["collision"], self.reward_config, self.family
+        )
+        extra = {k: v[0].item() for k, v in driven_info(d, self.a_lim).items()}
+        info = {**info, "planned_reward": info["reward"], **extra, "reward": float(reward[0])}
+        return float(reward[0]), info, safety
 
     def _safety(self, sc: Scenario, sx: float, record_frames: bool = False) -> dict[str, Any]:
         if sc.vehicles is None or (len(sc.vehicles) == 0 and sc.scene is None):
@@ -474,6 +502,7 @@ class LaneChangeEnv(gym.Env):
                 self.gap_acceptance,
                 on_step=record if record_frames else None,
                 family=self.family,
+                tracking=self.tracking,
             )
             return {**out, "safety_check": "simulate"}
         sy = sc.direction * sc.lane_width

@@ -13,10 +13,15 @@
      ``VehicleGraphics``, with the same path.
 
   Everything is in road coordinates: the path is the cubic from the ego's lane centre at the
-  decision, as executed in the closed loop. (We draw with highway-env's graphics classes
+  decision, as executed in the closed loop. With tracking (``LaneChange-v0``'s ``tracking=``)
+  the driven path of the tracked point is drawn beside the plan (amber, under the red plan,
+  with a "planned" / "driven" legend in the overview): from ``last["driven_path"]``, or during
+  a closed loop from the driven ego itself (:func:`driven_path`). (We draw with highway-env's graphics classes
   directly rather than its ``EnvViewer``, which is tied to its own envs.)
 - Synthetic (and given) scenarios (:class:`PlotRenderer`): a matplotlib figure of y(x) and
-  a_y(x), drawn with the Agg canvas (``rgb_array``) or in a pyplot window (``human``).
+  a_y(x), drawn with the Agg canvas (``rgb_array``) or in a pyplot window (``human``); with a
+  driven path, it is drawn beside the planned one in both panels (its a_y is V_s² κ of the
+  driven path: the tracked speed is held at V_s).
 
 Renderers keep no pygame objects between calls (fonts are cached per process), except the
 window of ``render_mode="human"``; the environment drops its renderer when it is copied or
@@ -44,7 +49,13 @@ if TYPE_CHECKING:  # optional (figures, highway): imported where they are used
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-__all__ = ["make_renderer", "HighwayRenderer", "PlotRenderer", "OverviewGeometry"]
+__all__ = [
+    "make_renderer",
+    "HighwayRenderer",
+    "PlotRenderer",
+    "OverviewGeometry",
+    "driven_path",
+]
 
 
 def make_renderer(env: Any, scenario: Any, current: Any = None) -> PlotRenderer | HighwayRenderer:
@@ -59,6 +70,33 @@ def make_renderer(env: Any, scenario: Any, current: Any = None) -> PlotRenderer 
     if current is not None:
         current.close()
     return cls(mode, env.a_lim, family=family)
+
+
+def driven_path(scenario: Any, last: dict | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The driven path to draw beside the plan, (x, y) arrays in the lane-change frame (x from
+    the lane change's start along the road, y from the old lane's centre, signed like S_y; m),
+    or None: ``last["driven_path"]`` (what the environment records with tracking), else, in a
+    highway closed loop with tracking, the path the ego is driving. None before the decision."""
+    if last is None:
+        return None
+    path = last.get("driven_path")
+    if path is None:
+        scene = getattr(scenario, "scene", None)
+        path = getattr(getattr(scene, "ego", None), "driven_path", None)
+    if path is None:
+        return None
+    x, y = (np.asarray(a, dtype=np.float64).reshape(-1) for a in path)
+    return x, y
+
+
+def _driven_lateral_accel(x: np.ndarray, y: np.ndarray, speed: float) -> np.ndarray:
+    """V² κ along the driven path y(x) (m/s²): its lateral acceleration at the held speed."""
+    keep = np.concatenate([[True], np.diff(x) > 1e-9])  # strictly increasing x (a frozen end)
+    x, y = x[keep], y[keep]
+    if x.size < 3:
+        return np.zeros_like(x)
+    dy = np.gradient(y, x)
+    return speed * speed * np.gradient(dy, x) / (1.0 + dy * dy) ** 1.5
 
 
 class PlotRenderer:
@@ -109,9 +147,14 @@ class PlotRenderer:
             sx = last["sx"]
             x = np.linspace(0.0, max(hi, sx) * 1.05, 300)
             fam = self.family
+            driven = driven_path(scenario, last)
+            prefix = "" if driven is None else "planned, "
             ax_y.plot(x, lateral_offset(x, sx, sy, family=fam), color="tab:blue",
-                      label=f"S_x = {sx:.1f} m ({fam.name})")  # fmt: skip
-            ax_a.plot(x, lateral_accel(x, sx, v, sy, family=fam), color="tab:blue")
+                      label=f"{prefix}S_x = {sx:.1f} m ({fam.name})")  # fmt: skip
+            ax_a.plot(x, lateral_accel(x, sx, v, sy, family=fam), color="tab:blue",
+                      label=None if driven is None else "planned")  # fmt: skip
+            if driven is not None:
+                self._plot_driven(ax_y, ax_a, driven, v, scenario.direction)
             title += f"; chose S_x = {sx:.1f} m"
         ax_a.axhline(self.a_lim, color="tab:red", ls="--", lw=1, label="limit")
         ax_a.axhline(-self.a_lim, color="tab:red", ls="--", lw=1)
@@ -128,6 +171,19 @@ class PlotRenderer:
         canvas = cast("FigureCanvasAgg", fig.canvas)  # _figure() gave the figure an Agg canvas
         canvas.draw()
         return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+    @staticmethod
+    def _plot_driven(
+        ax_y: Any, ax_a: Any, path: tuple[np.ndarray, np.ndarray], speed: float, direction: int
+    ) -> None:
+        """The driven path beside the plan: y(x) and its V_s² κ. The plot shows y from 0 to
+        S_y > 0, so a lane change in the road's −y direction is mirrored onto it."""
+        x, y = path
+        y = -y if direction < 0 else y
+        style = {"color": "tab:orange", "ls": "--", "lw": 1.5}
+        ax_y.plot(x, y, label="driven", **style)
+        keep = np.concatenate([[True], np.diff(x) > 1e-9])
+        ax_a.plot(x[keep], _driven_lateral_accel(x, y, speed), label="driven", **style)
 
     def close(self) -> None:
         if self.mode == "human" and self._fig is not None:
@@ -190,8 +246,8 @@ class HighwayRenderer:
     of a running closed loop (``t``, s since the decision): the environment's
     ``render_mode="rgb_array_list"`` collects one such frame per simulation step.
 
-    Colours: ego green (red once crashed), other vehicles blue, planned path red, feasible range
-    of end points green.
+    Colours: ego green (red once crashed), other vehicles blue, planned path red, driven path
+    (with tracking) amber, feasible range of end points green.
     """
 
     SIZE = (960, 360)
@@ -202,6 +258,10 @@ class HighwayRenderer:
     CLOSEUP_SCALING = 12.0
     """Pixels per metre of the close-up (an 80 m window)."""
     PATH_COLOR = (220, 40, 40)
+    DRIVEN_COLOR = (255, 190, 0)
+    DRIVEN_WIDTH = 6
+    """Pixels of the driven path's line, drawn under the plan's (2 px): where the two coincide,
+    the driven path shows as an amber band around the red plan."""
     RANGE_COLOR = (40, 170, 60)
     ASPHALT = (100, 100, 100)
     VERGE = (200, 205, 190)
@@ -256,6 +316,18 @@ class HighwayRenderer:
         pts = np.column_stack([x0 + x, y0 + y])
         return np.vstack([pts, [x0 + sx + tail_m, y0 + y[-1]]])
 
+    @staticmethod
+    def driven_points(scenario: Scenario, last: dict | None, n_max: int = 400) -> np.ndarray | None:
+        """The driven path (:func:`driven_path`) in road coordinates, shape (m, 2) [x m, y m]
+        with m ≤ ``n_max`` + 1 (evenly thinned, its last point kept), or None without one."""
+        path = driven_path(scenario, last)
+        if path is None or path[0].size < 2:
+            return None
+        x0, y0 = scenario.scene.start_position
+        pts = np.column_stack([x0 + path[0], y0 + path[1]])
+        step = max(1, math.ceil(len(pts) / n_max))
+        return pts if step == 1 else np.vstack([pts[::step], pts[-1:]])
+
     # ------------------------------------------------------------------ drawing
     def render(
         self, scenario: Scenario, last: dict | None, t: float | None = None
@@ -283,7 +355,9 @@ class HighwayRenderer:
 
         Args:
             scenario: a highway :class:`~lc_env.scenarios.base.Scenario` (with its scene).
-            last: None before the decision, else at least ``{"sx": m, "collision": bool}``.
+            last: None before the decision, else at least ``{"sx": m, "collision": bool}``,
+                and with tracking ``"driven_path"`` (:func:`driven_path`; drawn beside the
+                plan, as is the path of an ego driving a tracked lane change).
             t: time since the decision, s, shown in the overlay (None: not shown).
         """
         import pygame
@@ -292,11 +366,13 @@ class HighwayRenderer:
         w, h = self.SIZE
         sx = None if last is None else float(last["sx"])
         crashed = bool(last is not None and last.get("collision"))
+        driven = None if sx is None else self.driven_points(scenario, last)
         self._draw_text(surface.subsurface((0, 0, w, self.TEXT_HEIGHT)), scenario, sx, crashed, t)
         geo = self.geometry(scenario)
-        self._draw_overview(surface, geo, scenario, sx, crashed)
+        self._draw_overview(surface, geo, scenario, sx, crashed, driven)
         top = self.TEXT_HEIGHT + self.OVERVIEW_HEIGHT
-        self._draw_closeup(surface.subsurface((0, top, w, h - top)), geo, scenario, sx, crashed)
+        closeup = surface.subsurface((0, top, w, h - top))
+        self._draw_closeup(closeup, geo, scenario, sx, crashed, driven)
         pygame.draw.line(surface, (255, 255, 255), (0, top), (w, top), 2)
         return np.moveaxis(pygame.surfarray.array3d(surface), 0, 1).copy()
 
@@ -352,6 +428,7 @@ class HighwayRenderer:
         scenario: Scenario,
         sx: float | None,
         crashed: bool,
+        driven: np.ndarray | None = None,
     ) -> None:
         import pygame
 
@@ -390,6 +467,9 @@ class HighwayRenderer:
         surface.blit(shade, (round(c_lo), round(r_top)))
         for c in (c_lo, c_hi):
             pygame.draw.line(surface, self.RANGE_COLOR, (c, r_top), (c, r_bot), 3)
+        if driven is not None:
+            pts = [geo.pixel(px, py) for px, py in driven]
+            pygame.draw.lines(surface, self.DRIVEN_COLOR, False, pts, self.DRIVEN_WIDTH)
         if sx is not None:
             pts = [
                 geo.pixel(px, py) for px, py in self.path_points(scenario, sx, family=self.family)
@@ -410,6 +490,23 @@ class HighwayRenderer:
         ratio = geo.y_scale / geo.x_scale
         label = small.render(f"overview, lateral scale x{ratio:.0f}", True, (40, 40, 40))
         surface.blit(label, (w - label.get_width() - 6, geo.top + 3))
+        if driven is not None:
+            self._draw_legend(surface, geo.top + 3)
+
+    def _draw_legend(self, surface: pygame.Surface, row: int) -> None:
+        """The legend: "planned" and "driven", each after a stroke of its line."""
+        import pygame
+
+        small, x = _font(18), 6
+        for text, color, width in (
+            ("planned", self.PATH_COLOR, 2),
+            ("driven", self.DRIVEN_COLOR, self.DRIVEN_WIDTH),
+        ):
+            y = row + 6
+            pygame.draw.line(surface, color, (x, y), (x + 18, y), width)
+            img = small.render(text, True, (40, 40, 40))
+            surface.blit(img, (x + 22, row))
+            x += 22 + img.get_width() + 12
 
     def _draw_closeup(
         self,
@@ -418,6 +515,7 @@ class HighwayRenderer:
         scenario: Scenario,
         sx: float | None,
         crashed: bool,
+        driven: np.ndarray | None = None,
     ) -> None:
         import pygame
         from highway_env.road.graphics import RoadGraphics, WorldSurface
@@ -436,6 +534,9 @@ class HighwayRenderer:
             a = world.pos2pix(x0 + end, y_target - half)
             b = world.pos2pix(x0 + end, y_target + half)
             pygame.draw.line(world, self.RANGE_COLOR, a, b, 3)
+        if driven is not None:
+            pts = [world.pos2pix(px, py) for px, py in driven]
+            pygame.draw.lines(world, self.DRIVEN_COLOR, False, pts, self.DRIVEN_WIDTH)
         if sx is not None:
             path = self.path_points(scenario, sx, family=self.family)
             pts = [world.pos2pix(px, py) for px, py in path]

@@ -160,6 +160,7 @@ class LaneChangeVectorEnv(gym.vector.VectorEnv):
         highway_config: Any = None,
         observation: str = "si",
         family: str = "cubic",
+        tracking: Any = None,
         *,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
     ) -> None:
@@ -192,6 +193,11 @@ class LaneChangeVectorEnv(gym.vector.VectorEnv):
         self.observation = require_choice("observation", observation, OBSERVATIONS)
         self.family = _family(family)
         self._fam_one = None if self.family is CUBIC else self.family
+        self.tracking: Any = None  # as LaneChangeEnv's: None scores the planned curve
+        if tracking is not None:
+            from lc_env.tracking.simulate import tracking_config
+
+            self.tracking = tracking_config(tracking)
 
         self.single_observation_space = observation_space(observation)
         self.single_action_space = gym.spaces.Box(
@@ -326,7 +332,20 @@ class LaneChangeVectorEnv(gym.vector.VectorEnv):
             "speed": X[:, 0],
             "crashed": s["collision"],
         }
-        return s["reward"], info
+        if self.tracking is None:
+            return s["reward"], info
+        # Driven on the vehicle model, all n lane changes at once (lc_env.tracking.scores).
+        from lc_env.tracking.scores import driven_info, driven_reward
+        from lc_env.tracking.simulate import track
+
+        d = track(X[:, 0], sx, self.lane_width, self.family, self.tracking)
+        assert not isinstance(d, tuple)  # no trace asked for
+        reward = driven_reward(
+            d, self.a_lim, self.lane_width, s["collision"], self.reward_config, self.family
+        )
+        info = {**info, "planned_reward": s["reward"], **driven_info(d, self.a_lim)}
+        info["reward"] = reward
+        return reward, info
 
     # ------------------------------------------------------------------ API
     def reset(

@@ -5,8 +5,11 @@ lets a policy (any name of :func:`planner.evaluation.policies.make_policy`: an o
 trivial policy, a shipped planner or agent, or ``module:attribute``) choose S_x, and runs the
 closed loop (``safety_check="simulate"``: the ego follows the cubic while highway-env's IDM/MOBIL
 vehicles react), with ``render_mode="rgb_array_list"`` collecting one frame per simulation step
-(:class:`lc_env.rendering.HighwayRenderer`). :func:`write_gif` writes the frames as an animated
-GIF with Pillow, atomically.
+(:class:`lc_env.rendering.HighwayRenderer`). With ``tracking="ks"`` or ``"st"`` the lane change
+is driven on that vehicle model by the tracking controller (``LaneChange-v0``'s ``tracking=``):
+the ego drives the tracked trajectory among the reacting traffic, and every frame draws the
+driven path beside the plan. :func:`write_gif` writes the frames as an animated GIF with
+Pillow, atomically.
 
 Usage::
 
@@ -46,7 +49,7 @@ class AnimatedEpisode:
         seed: the environment's reset seed.
         frames: the decision, then one frame per simulation step; each (H, W, 3) uint8.
         info: the environment's step ``info`` (``sx`` m, ``peak_lateral_accel`` m/s²,
-            ``collision``, ``regret``, …).
+            ``collision``, ``regret``, …; with tracking also the ``driven_`` figures).
         frequency: simulation steps per second of the closed loop, Hz (frame k + 1 is at k / f s).
     """
 
@@ -64,6 +67,7 @@ def closed_loop_episode(
     lane_width: float = DEFAULT_LANE_WIDTH,
     highway_config: Any = None,
     gap_acceptance: Any = None,
+    tracking: Any = None,
 ) -> AnimatedEpisode:
     """Run one highway episode of ``policy`` in closed loop and collect its frames.
 
@@ -73,6 +77,8 @@ def closed_loop_episode(
         seed: reset seed of the scenario (≥ 0); the same seed gives the same frames.
         lane_width: S_y, m.
         highway_config, gap_acceptance: the environment's keywords (typed config or mapping).
+        tracking: the environment's ``tracking`` keyword: None or ``"none"`` (the ego on the
+            planned curve), ``"ks"``, ``"st"``, a ``TrackingConfig`` or a mapping of its fields.
     """
     import gymnasium as gym
 
@@ -87,6 +93,8 @@ def closed_loop_episode(
         kw["highway_config"] = highway_config
     if gap_acceptance is not None:
         kw["gap_acceptance"] = gap_acceptance
+    if tracking is not None and not (isinstance(tracking, str) and tracking == "none"):
+        kw["tracking"] = tracking
     env = gym.make(
         "lc_env:LaneChange-v0",
         traffic="highway",
@@ -178,4 +186,15 @@ def describe(episode: AnimatedEpisode) -> Mapping[str, Any]:
         "meets_limit": i["meets_limit"],
         "collision": i["collision"],
         "frames": len(episode.frames),
+        **{k: i[k] for k in _DRIVEN_SHOWN if k in i},
     }
+
+
+_DRIVEN_SHOWN = (
+    "driven_peak_lateral_accel",
+    "driven_duration",
+    "driven_meets_limit",
+    "max_lateral_tracking_error",
+    "tracking_ok",
+)
+"""The driven figures :func:`describe` passes on when the lane change was tracked."""

@@ -94,7 +94,7 @@ def _background_result(background, test: str) -> dict:
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 25
+    assert len(SCRIPTS) == 27
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -336,6 +336,32 @@ def test_vehicle_model_speed(tmp_path, capsys):
     assert "| 40 |" in capsys.readouterr().out
 
 
+def test_tracking_targets(tmp_path, capsys):
+    pytest.importorskip("vehiclemodels")
+    out = tmp_path / "t.json"
+    assert load_script("tracking_targets").main(["--quick", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["args"]["quick"] and doc["args"]["sizes"] == [200]
+    r = doc["results"]
+    assert {"rows", "targets", "convergence", "speed", "threads"} <= set(r)
+    assert r["threads"]["pools"] == [] or {p["num_threads"] for p in r["threads"]["pools"]} == {1}
+    (row,) = [x for x in r["rows"] if (x["model"], x["family"], x["profile"], x["actuator_lag"])
+              == ("st", "quintic", "baseline", 0.0)]  # fmt: skip
+    assert [s["speed_kmh"] for s in row["speeds"]] == [20.0, 60.0, 120.0]
+    for s in row["speeds"]:
+        assert abs(s["driven_peak"] / s["planned_peak"] - 1.0) < 0.05, s
+        assert s["max_lateral_tracking_error"] <= 0.05, s
+        assert s["geometric_ratio"] * s["tracking_ratio"] == pytest.approx(s["ratio"])
+    assert len(r["rows"]) == 2 * 3 * 2 + 2 * 3  # ST at two lags, KS without one
+    conv = r["convergence"]
+    assert conv["chosen_dt"] == 0.01 and set(conv["families"]) == {"cubic", "quintic"}
+    speed = r["speed"]
+    assert [x["n"] for x in speed["vectorized"]] == [200] and speed["target"]["met"] is None
+    assert max(speed["library_matches_track"]["max_relative_difference"].values()) <= 1e-9
+    assert speed["library_matches_track"]["same_flags"]
+    assert "library loop / this" in capsys.readouterr().out
+
+
 def test_realism(tmp_path, capsys):
     pytest.importorskip("commonroad")
     out = tmp_path / "r.json"
@@ -399,6 +425,29 @@ def test_peer_comparison(tmp_path, capsys):
     md2 = tmp_path / "again.md"
     assert script.main(["--render", str(out), "--markdown", str(md2)]) == 0
     assert md2.read_text() == md.read_text()
+
+
+def test_peer_control(tmp_path, capsys):
+    pytest.importorskip("commonroad_control")
+    out = tmp_path / "c.json"
+    argv = ["--quick", "--families", "cubic", "--json", str(out)]
+    assert load_script("peer_control").main(argv) == 0
+    doc = json.loads(out.read_text())
+    assert doc["args"]["quick"] and doc["args"]["speeds"] == [60.0]
+    r = doc["results"]
+    rows = {x["key"]: x for x in r["rows"]}
+    assert set(rows) == {"ours-st", "ours-ks", "cr-pid", "cr-mpc", "cr-pid-default"}
+    assert all(x["speed_kmh"] == 60.0 and x["family"] == "cubic" for x in r["rows"])
+    for x in r["rows"]:
+        assert x["max_lateral_tracking_error"] >= 0 and x["peak_lateral_accel"] > 0, x
+        assert x["wall_per_lane_change"] > 0 and x["steering_rate_limit"] == 0.4, x
+    assert rows["ours-st"]["max_lateral_tracking_error"] < 0.05
+    assert not rows["ours-st"]["rate_limit_exceeded"] and not rows["cr-mpc"]["rate_limit_exceeded"]
+    assert rows["cr-mpc"]["steps"] == rows["cr-pid"]["steps"] > 0
+    # The easy API's PID gains make the steering flip at 60 km/h: far beyond the rate limit.
+    assert rows["cr-pid-default"]["rate_limit_exceeded"]
+    assert "| commonroad-control MPC | cubic | 60 |" in capsys.readouterr().out
+    assert "commonroad-control MPC" in load_script("peer_control").table(r)
 
 
 def test_artifact_provenance_lists_every_shipped_model(tmp_path, capsys):

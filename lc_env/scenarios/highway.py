@@ -32,7 +32,10 @@ Everything random comes from the Generator passed to :meth:`~HighwayScenarioSamp
 Closed loop (:func:`simulate_lane_change`): the ego follows the planned cubic at constant
 longitudinal speed while highway-env steps the surrounding vehicles (IDM/MOBIL, reacting to the
 ego's actual position) for T + ``post_horizon`` seconds; a collision is highway-env's own
-rectangle-intersection test between the ego and any vehicle.
+rectangle-intersection test between the ego and any vehicle. With ``tracking`` the ego drives
+instead: the lane change is first driven on the vehicle model by the tracking controller
+(:func:`lc_env.tracking.simulate.track`), and the ego then moves along that driven trajectory
+while the traffic reacts to it.
 
 Speed: highway-env is pure Python, so the sampler uses exact fast paths for its straight,
 x-aligned road (lane coordinates, closest lane and neighbour search without numpy calls on
@@ -43,7 +46,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -400,6 +403,94 @@ class _PlannedVehicle(Vehicle):
         self.on_state_update()
 
 
+@dataclass(frozen=True)
+class _Trajectory:
+    """A driven lane change in the lane-change frame (x from its start along the road, y from the
+    old lane's centre, signed like S_y; as the road's coordinates, shifted by the start): at
+    times ``t`` (K,) s, the tracked point's ``x``, ``y`` (m), ``heading`` (rad), its speed along
+    the driven path ``speed`` and its velocity ``vx``, ``vy`` (m/s), each (K,)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    heading: np.ndarray
+    speed: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+
+    @classmethod
+    def driven(
+        cls, speed: float, sx: float, sy: float, family: Family, tracking: Any, horizon: float
+    ) -> _Trajectory:
+        """The lane change of ``sx`` (m) at ``speed`` (m/s) to the lateral offset ``sy`` (m),
+        driven on the vehicle model ``tracking`` (a :class:`~lc_env.tracking.simulate.
+        TrackingConfig`) for at least ``horizon`` seconds where the config's settle window
+        allows (at most 60 s after the planned end; :meth:`at` extrapolates beyond). A lane
+        change whose tracking diverged (``track`` freezes its state there and flags it) ends
+        where it diverged."""
+        from lc_env.tracking.simulate import track
+
+        cfg = tracking
+        needed = horizon - sx / speed + cfg.dt
+        if needed > cfg.settle_window:
+            cfg = replace(cfg, settle_window=min(needed, 60.0))
+        out = track([speed], [sx], [sy], family, cfg, trace=True)
+        assert isinstance(out, tuple)  # (Driven, Trace) with trace=True
+        tr = out[1]
+        t, x, y, heading = tr.t, tr.x[:, 0], tr.y[:, 0], tr.heading[:, 0]
+        # Drop the frozen samples at the end (after divergence, or past the settle window).
+        moved = np.flatnonzero((np.diff(x) != 0.0) | (np.diff(y) != 0.0))
+        k = max(2, int(moved[-1]) + 2) if moved.size else 2
+        t, x, y, heading = t[:k], x[:k], y[:k], heading[:k]
+        vx, vy = np.gradient(x, t), np.gradient(y, t)
+        return cls(t, x, y, heading, np.hypot(vx, vy), vx, vy)
+
+    def at(self, t: float) -> tuple[float, float, float, float, float]:
+        """(x, y, heading, speed, vx) at time ``t`` (s): linear interpolation between the
+        samples; after the last one, straight on at its velocity (steering held straight)."""
+        t_last = float(self.t[-1])
+        if t > t_last:
+            h, s, vx, vy = (float(a[-1]) for a in (self.heading, self.speed, self.vx, self.vy))
+            dt = t - t_last
+            return float(self.x[-1]) + vx * dt, float(self.y[-1]) + vy * dt, h, s, vx
+        values = (self.x, self.y, self.heading, self.speed, self.vx)
+        x, y, h, s, vx = (float(np.interp(t, self.t, a)) for a in values)
+        return x, y, h, s, vx
+
+
+class _DrivenVehicle(Vehicle):
+    """The ego in the closed loop with tracking: moves along a lane change driven on the vehicle
+    model (:class:`_Trajectory`), interpolated at highway-env's simulation times.
+
+    Its position (highway-env's vehicle centre) is the tracked reference point, as the planned
+    ego's centre is on the curve, so that the two differ only by what the tracking did; its
+    ``heading`` is the body's yaw, its ``speed`` the speed along the driven path, and
+    ``longitudinal_speed`` that speed's component along the road (what the recorded tracks take).
+    ``driven_path`` holds the whole driven path (x, y arrays, lane-change frame, m), which the
+    renderer draws beside the plan.
+    """
+
+    def __init__(self, road: Road, start: np.ndarray, trajectory: _Trajectory) -> None:
+        x, y, h, s, vx = trajectory.at(0.0)
+        super().__init__(road, start + np.array([x, y]), h, s)
+        self._start = start.copy()
+        self._trajectory, self._t = trajectory, 0.0
+        self.longitudinal_speed = vx
+        self.driven_path = (trajectory.x, trajectory.y)
+        self.color = VehicleGraphics.EGO_COLOR
+
+    def act(self, action: dict | str | None = None) -> None:
+        pass
+
+    def step(self, dt: float) -> None:
+        self._t += dt
+        x, y, h, s, vx = self._trajectory.at(self._t)
+        self.position = self._start + np.array([x, y])
+        self.heading, self.speed, self.longitudinal_speed = h, s, vx
+        self.impact = None  # a crash is recorded (crashed flag), not acted out
+        self.on_state_update()
+
+
 @dataclass
 class HighwayScene:
     """The live highway-env state of one scenario (for rendering and the closed loop).
@@ -576,6 +667,7 @@ def simulate_lane_change(
     config: GapAcceptanceConfig | None = None,
     on_step: Callable[[float, bool], None] | None = None,
     family: str | Family = "cubic",
+    tracking: Any = None,
 ) -> dict:
     """Closed-loop check of a lane change of length ``sx`` (m) in a highway scenario.
 
@@ -585,6 +677,18 @@ def simulate_lane_change(
     Mutates the scene (it ends at the final state; a scene is simulated at most once).
     ``on_step(t, crashed)`` is called at the decision (t = 0) and after every simulation step
     (t in s, crashed: the ego has collided), with the scene at that moment (rendering uses it).
+
+    With ``tracking`` (None, the default: the ego is placed exactly on the planned curve;
+    ``"ks"``, ``"st"``, a :class:`~lc_env.tracking.simulate.TrackingConfig` or a mapping of its
+    fields) the ego drives instead: the lane change is first driven on the vehicle model by the
+    tracking controller (:func:`lc_env.tracking.simulate.track`, its reference point from the
+    ego's lane centre at the decision), and the ego then moves along that driven trajectory,
+    interpolated at the simulation times (its centre at the tracked point, heading the body's
+    yaw), while highway-env steps the traffic reacting to it. The driven trajectory does not
+    depend on the other vehicles: the controller follows the plan, and nothing in it brakes or
+    swerves for traffic. Past the trajectory's end (the planned end plus the settle window,
+    lengthened to cover the closed loop up to 60 s), or past the point where the tracking
+    diverged (a lane change ``track`` flags), the ego goes straight on at its last velocity.
 
     Returns:
         ``{"collision": bool, "min_gap": m, "min_ttc": s}`` — collision from highway-env's
@@ -597,21 +701,23 @@ def simulate_lane_change(
         raise ValueError("simulate_lane_change needs a highway scenario with a scene")
     if scene.simulated:
         raise ValueError("this scene has been simulated already; reset the environment")
+    f = scene.frequency
+    v = scenario.speed
+    n = int(math.ceil((sx / v + cfg.post_horizon) * f))
+    sy = scenario.direction * scenario.lane_width
+    ego = _closed_loop_ego(scene, v, sx, sy, _family(family), tracking, n / f)
     scene.simulated = True
     road = scene.road
-    v = scenario.speed
-    sy = scenario.direction * scenario.lane_width
-    ego = _PlannedVehicle(road, scene.start_position, v, sx, sy, _family(family))
     road.vehicles = [ego if x is scene.ego else x for x in road.vehicles]
     scene.ego = ego
-    f = scene.frequency
-    n = int(math.ceil((sx / v + cfg.post_horizon) * f))
     others = scene.others
     ego_track = np.empty((n + 1, 4))
     tracks = np.empty((n + 1, len(others), 4))
+    driven = isinstance(ego, _DrivenVehicle)
 
     def record(k: int) -> None:
-        ego_track[k] = (ego.position[0], ego.position[1], ego.heading, v)
+        lon = ego.longitudinal_speed if driven else v
+        ego_track[k] = (ego.position[0], ego.position[1], ego.heading, lon)
         for j, o in enumerate(others):
             tracks[k, j] = (o.position[0], o.position[1], o.heading, o.speed * math.cos(o.heading))
 
@@ -629,3 +735,23 @@ def simulate_lane_change(
             break
     gap, ttc = _clearance_from_tracks(ego_track[: k + 1], tracks[: k + 1], cfg)
     return {"collision": bool(ego.crashed), "min_gap": gap, "min_ttc": ttc}
+
+
+def _closed_loop_ego(
+    scene: HighwayScene,
+    speed: float,
+    sx: float,
+    sy: float,
+    family: Family,
+    tracking: Any,
+    horizon: float,
+) -> _PlannedVehicle | _DrivenVehicle:
+    """The ego of :func:`simulate_lane_change`: on the planned curve (``tracking`` None), or
+    along the lane change driven on the vehicle model for ``horizon`` seconds."""
+    if tracking is None:
+        return _PlannedVehicle(scene.road, scene.start_position, speed, sx, sy, family)
+    from lc_env.tracking.simulate import tracking_config
+
+    cfg = tracking_config(tracking)
+    trajectory = _Trajectory.driven(speed, sx, sy, family, cfg, horizon)
+    return _DrivenVehicle(scene.road, scene.start_position, trajectory)

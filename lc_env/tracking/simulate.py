@@ -15,12 +15,14 @@ The figures, per lane change (:class:`Driven`):
 - ``peak_lateral_accel``, ``rms_lateral_accel``: the lateral acceleration of the centre of
   gravity along the body's lateral axis (what a passenger's lateral accelerometer reads),
   :func:`lc_env.tracking.vehicles.lateral_acceleration`: a_y = v̇ sin β + v cos β (β̇ + ψ̇) for
-  ``"st"``, v ψ̇ + b ψ̈ for ``"ks"``, m/s²; the RMS over the driven duration;
+  ``"st"``; for ``"ks"`` the tracked rear axle's, v ψ̇ (the kinematic model's CoG would add
+  b ψ̈, which jumps with every steering rate), m/s²; the RMS over the driven duration;
 - ``lateral_jerk``: peak |Δa_y / Δt| of a_y sampled at 10 Hz (the stated filter: at the
   integration step the cubic's a_y steps give a jerk of the step over ``dt``, which says more
   about ``dt`` than about the vehicle), m/s³;
 - ``settle_time``: from the start until the reference point is within 0.1 m and 0.5° of the
-  target lane's centre line for good, s; ``duration``: max(T, settle_time), the driven duration;
+  target lane's centre line for good, s; ``duration``: max(T, settle_time), the driven duration
+  (for a lane change that is not ``ok``, the whole simulated window: it had not ended);
 - ``max_lateral_tracking_error`` (m), ``max_steering_angle`` (rad), ``max_steering_rate``
   (rad/s, as applied), ``steering_saturated`` (the controller asked for more than the vehicle's
   steering angle or rate limit);
@@ -36,7 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 
@@ -50,12 +52,13 @@ from lc_env.tracking.controller import (
     gains,
 )
 from lc_env.tracking.vehicles import (
+    VEHICLES,
     ks_dynamics,
     lateral_acceleration,
     st_dynamics,
     vehicle_parameters,
 )
-from lc_env.validation import as_float_array, require_choice
+from lc_env.validation import as_float_array, config_to_dict, require_choice
 
 __all__ = [
     "TrackingConfig",
@@ -75,6 +78,8 @@ SETTLE_HEADING = math.radians(0.5)
 """Settled: within this heading of the road's, rad."""
 PHYSICAL_LIMIT = 0.8 * G
 """Driven peaks above this (m/s²) are beyond what linear tyres with no friction limit say."""
+SETTLED_FOR = 1.0
+"""A lane change is over (frozen, its figures final) once it has been settled this long, s."""
 JERK_SAMPLE = 0.1
 """The jerk is the difference quotient of a_y sampled every this many seconds."""
 _CHUNK = 4096
@@ -133,9 +138,9 @@ class TrackingConfig:
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name == "vehicle":
-                value = value.to_dict()
+                value = value.name if VEHICLES.get(value.name) == value else config_to_dict(value)
             elif f.name == "controller":
-                value = {g.name: getattr(value, g.name) for g in fields(value)}
+                value = config_to_dict(value)
             out[f.name] = value
         return out
 
@@ -240,6 +245,15 @@ class _Path:
         return xp
 
 
+def _lateral_accel(model: str, x: np.ndarray, xdot: np.ndarray, p: Any) -> np.ndarray:
+    """The lateral acceleration of the tracked point, m/s² (module docstring): the CoG's for
+    ST; for KS the rear axle's, v ψ̇ (its CoG's adds b ψ̈, in which the kinematic model turns
+    every steering rate into an instant lateral jump that no tyre would give)."""
+    if model == "st":
+        return lateral_acceleration(x, xdot, p)
+    return x[:, 3] * x[:, 3] * np.tan(x[:, 2]) / p.wheelbase
+
+
 def _dynamics(model: str) -> Any:
     return st_dynamics if model == "st" else ks_dynamics
 
@@ -253,6 +267,26 @@ def _checked(name: str, value: object, n: int | None = None) -> np.ndarray:
     return arr
 
 
+@overload
+def track(
+    speed: object,
+    sx: object,
+    sy: object,
+    family: str | Family = ...,
+    config: TrackingConfig | Mapping[str, Any] | str | None = ...,
+    *,
+    trace: Literal[False] = ...,
+) -> Driven: ...
+@overload
+def track(
+    speed: object,
+    sx: object,
+    sy: object,
+    family: str | Family = ...,
+    config: TrackingConfig | Mapping[str, Any] | str | None = ...,
+    *,
+    trace: Literal[True],
+) -> tuple[Driven, Trace]: ...
 def track(
     speed: object,
     sx: object,
@@ -401,7 +435,10 @@ class _Figures:
 
     def result(self, t_end: np.ndarray, diverged: np.ndarray) -> dict[str, np.ndarray]:
         """The figures of :class:`Driven`, as arrays."""
-        duration = np.maximum(self.T, self.last_out)
+        ok = ~diverged & (self.last_out < t_end - self.dt)
+        # A lane change that never settled (or diverged) has not ended inside the window: its
+        # duration is the whole window, a lower bound, never the moment it went wrong.
+        duration = np.where(ok, np.maximum(self.T, self.last_out), t_end)
         at_T = np.where(np.isnan(self.sq_at_T), self.sq_sum, self.sq_at_T)
         sq = np.where(self.last_out > self.T, self.sq_at_settle, at_T)
         return {
@@ -414,7 +451,9 @@ class _Figures:
             "max_steering_angle": self.max_delta,
             "max_steering_rate": self.max_rate,
             "steering_saturated": self.saturated,
-            "ok": ~diverged & (self.last_out < t_end - self.dt),
+            # Settled: inside the band for the last SETTLED_FOR before the run stopped (an early
+            # stop needs that much), so a lane change still outside at its window's end is not.
+            "ok": ok,
             "physical": self.peak <= PHYSICAL_LIMIT,
         }
 
@@ -459,7 +498,12 @@ def _run(
     diverged = np.zeros(n, dtype=bool)
     rec: dict[str, list[np.ndarray]] = {key: [] for key in _TRACE_KEYS}
     for k in range(steps + 1):
-        live = (k * dt <= t_end) & ~diverged
+        t = k * dt
+        # A lane change is frozen once it has settled for good (or diverged, or its window is
+        # over): its figures are its own, whatever else shares the chunk.
+        settled = (t >= T) & (figures.last_out <= t - SETTLED_FOR)
+        running = (t <= t_end) & ~diverged
+        live = running & ~settled
         xp, e_y, e_psi = _path_errors(path, x)
         # The path's curvature now and at the preview nodes ahead (at the vehicle's speed).
         ahead = path.curvature(xp[:, None] + x[:, 3:4] * law.nodes[None, :])  # (n, M)
@@ -468,7 +512,7 @@ def _run(
         u[:, 1] = cfg.controller.speed_gain * (v0 - x[:, 3])
         # RK4, its first stage also giving this instant's lateral acceleration.
         k1 = f(x, u, p)
-        a_y = lateral_acceleration(x, k1, p)
+        a_y = _lateral_accel(cfg.model, x, k1, p)
         k2 = f(x + 0.5 * dt * k1, u, p)
         k3 = f(x + 0.5 * dt * k2, u, p)
         k4 = f(x + dt * k3, u, p)
@@ -479,7 +523,12 @@ def _run(
                 rec[key].append(val.copy())
         bad = live & ((np.abs(e_y) > cfg.lateral_bound) | ~np.isfinite(x_new).all(axis=1))
         diverged |= bad
-        x = np.where((live & ~bad)[:, None], x_new, x)
+        # A trace follows the vehicles to their window's end (to draw where they went); the
+        # figures above are frozen once settled either way.
+        moving = (running if want_trace else live) & ~bad
+        x = np.where(moving[:, None], x_new, x)
+        if k % 10 == 0 and not want_trace and not live.any():
+            break  # every lane change has settled for good (or is over): nothing more to see
     tr = None
     if want_trace:
         tr = Trace(np.arange(steps + 1) * dt, *(np.array(rec[key]) for key in _TRACE_KEYS))

@@ -7,8 +7,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from lc_env.constants import DEFAULT_LANE_WIDTH
-from lc_env.validation import require_int, require_positive
+from lc_env.validation import require_choice, require_int, require_positive
 from planner.arguments import add_arguments, arg, from_namespace
+
+TRACKING = ("none", "ks", "st")
+"""``--tracking`` values: no tracking, or the kinematic or dynamic single-track model
+(:mod:`lc_env.tracking`)."""
 
 
 @dataclass(frozen=True)
@@ -23,6 +27,9 @@ class Args:
         out: the GIF file to write (``.gif``).
         fps: GIF frames per second, in [1, 100]; the closed loop steps at 5 Hz.
         lane_width: lateral displacement S_y, m.
+        tracking: ``"none"`` (the ego is placed on the planned curve) or the vehicle model the
+            lane change is driven on by the tracking controller, ``"ks"`` or ``"st"``
+            (``LaneChange-v0``'s ``tracking=``); the GIF then draws the driven path too.
     """
 
     policy: str = arg(
@@ -37,6 +44,12 @@ class Args:
         "GIF frames per second; the closed loop steps at 5 Hz, so 10 is twice real time",
     )
     lane_width: float = arg(DEFAULT_LANE_WIDTH, "lateral displacement S_y, m")
+    tracking: str = arg(
+        "none",
+        "drive the lane change on a vehicle model (kinematic or dynamic single-track) with the "
+        "tracking controller, and draw the driven path beside the plan",
+        choices=TRACKING,
+    )
 
     def __post_init__(self) -> None:
         if not isinstance(self.out, str) or Path(self.out).suffix.lower() != ".gif":
@@ -46,6 +59,7 @@ class Args:
         if not 1.0 <= self.fps <= 100.0:
             raise ValueError(f"--fps must be in [1, 100], got {self.fps!r}")
         require_positive("--lane-width", self.lane_width)
+        require_choice("--tracking", self.tracking, TRACKING)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -55,9 +69,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="animate one closed-loop lane change in highway traffic as a GIF",
         description=(
             "Draw a highway scenario of LaneChange-v0 with --seed, let --policy choose S_x, run "
-            "the closed loop (the ego follows the cubic while highway-env's vehicles react) and "
+            "the closed loop (the ego follows the cubic while highway-env's vehicles react; with "
+            "--tracking ks|st it drives the lane change on that vehicle model instead) and "
             "write one frame per simulation step to an animated GIF: text overlay, overview "
-            "with the path and the feasible range, true-scale close-up."
+            "with the path (planned and driven) and the feasible range, true-scale close-up."
         ),
     )
     add_arguments(p, Args)
@@ -73,16 +88,27 @@ def run(ns: argparse.Namespace) -> int:
     args = from_namespace(Args, ns)
     out = claim_output("--out", args.out, "file")  # held until the command ends
     try:
-        episode = closed_loop_episode(args.policy, args.seed, args.lane_width)
+        episode = closed_loop_episode(
+            args.policy, args.seed, args.lane_width, tracking=args.tracking
+        )
     except LookupError as exc:  # a shipped model that is not installed
         raise CommandError(str(exc)) from None
     write_gif(episode.frames, out, fps=args.fps)
     d = describe(episode)
+    driven = ""
+    if "driven_peak_lateral_accel" in d:
+        driven = (
+            f"; driven on {args.tracking.upper()}: T {d['driven_duration']:.2f} s, peak |a_y| "
+            f"{d['driven_peak_lateral_accel']:.3f} m/s² "
+            f"({'meets' if d['driven_meets_limit'] else 'exceeds'} the limit), max tracking "
+            f"error {d['max_lateral_tracking_error']:.3f} m"
+            + ("" if d["tracking_ok"] else " (tracking did NOT settle or diverged)")
+        )
     print(
         f"seed {d['seed']}: {d['policy']} ({d['profile']}) at {d['speed'] * 3.6:.1f} km/h chose "
         f"S_x {d['sx']:.1f} m (optimum {d['sx_star']:.1f} m), T {d['duration']:.2f} s, "
         f"peak |a_y| {d['peak_lateral_accel']:.3f} m/s² "
-        f"({'meets' if d['meets_limit'] else 'exceeds'} the limit), "
+        f"({'meets' if d['meets_limit'] else 'exceeds'} the limit){driven}, "
         f"collision: {'yes' if d['collision'] else 'no'}; {d['frames']} frames -> {out}"
     )
     return 0

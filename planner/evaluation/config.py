@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from types import MappingProxyType
+from typing import Any
 
 from lc_env.constants import DEFAULT_LANE_WIDTH, SAFETY_CHECKS, TRAFFIC_SOURCES
 from lc_env.families import FAMILIES
@@ -85,6 +86,22 @@ SHARD_EPISODES = MappingProxyType({"synthetic": 20_000, "highway": 100})
 (20,000 episodes take well under a second), highway shards one environment reset and one
 evaluation per episode and policy (100 take about a second)."""
 
+TRACKING_MODELS = ("none", "ks", "st")
+"""``tracking``'s values: no tracking (the planned curve is scored), or the vehicle model the
+lane changes are driven on (:mod:`lc_env.tracking`)."""
+
+TRACKED_SHARD_EPISODES = 2_500
+"""Default episodes per synthetic shard with ``tracking``. Driving dominates such a shard: the
+distinct lane changes of all its policies are integrated together, sorted by duration in chunks
+of 4,096 that each run until their longest has settled, so more episodes per shard pack the
+chunks tighter (measured with the 15 default policies: 11.4 s of a core per 1,000 episodes in
+shards of 1,000, 9.1 s in shards of 2,500, 8.4 s in shards of 5,000), while a 10,000-episode
+study still makes 4 shards that 2 or 4 workers share evenly."""
+
+MAX_ACTUATOR_LAG = 1.0
+"""Longest steering lag (s) the tracking controller takes
+(:class:`lc_env.tracking.controller.ControllerConfig`)."""
+
 
 @dataclass(frozen=True)
 class StudyArgs:
@@ -116,9 +133,37 @@ class StudyArgs:
             (``episodes.parquet``, typed columns, zstd: about 4× smaller and faster to write;
             needs the ``parquet`` extra).
         shard_episodes: episodes per shard; None for the traffic source's default
-            (:data:`SHARD_EPISODES`). Outputs depend on it not at all (a learned policy plans
-            each row the same whatever its batch: :mod:`planner.inference.compiled`), nor on
-            ``workers`` or ``ray``.
+            (:data:`SHARD_EPISODES`; :data:`TRACKED_SHARD_EPISODES` for synthetic traffic with
+            ``tracking``). Outputs depend on it not at all (a learned policy plans each row the
+            same whatever its batch: :mod:`planner.inference.compiled`), nor on ``workers`` or
+            ``ray``; with ``tracking``, see below.
+        tracking: ``"none"`` (default: the planned curve is scored, as always), or drive every
+            planned lane change on the vehicle model, ``"ks"`` (kinematic single-track) or
+            ``"st"`` (dynamic single-track), a BMW 320i tracked by the default controller
+            (:func:`lc_env.tracking.simulate.track`, :mod:`lc_env.tracking.controller`).
+        actuator_lag: the tracked vehicle's first-order steering lag, s (0: the ideal actuator);
+            only with ``tracking``.
+
+    Tracking (``--tracking ks|st [--actuator-lag SECONDS]``): every planned lane change of every
+    policy is driven at its V_s over its S_x and S_y = ``lane_width``, and ``episodes.csv`` gets
+    these columns after its usual ones (:data:`~planner.evaluation.shards.TRACKING_COLUMNS`;
+    NaN, or 0 for the flags, where a policy planned none): ``driven_peak_lateral_accel``,
+    ``driven_rms_lateral_accel`` (m/s²), ``driven_lateral_jerk`` (m/s³, of a_y sampled at
+    10 Hz), ``driven_duration`` (s, until settled in the target lane, at least T),
+    ``driven_reward`` (the environment's reward formula on the driven duration and peak),
+    ``driven_meets_limit``, ``driven_exceeds`` (driven peak above 1.05 × the profile's limit),
+    ``max_lateral_tracking_error`` (m), ``max_steering_angle`` (rad), ``max_steering_rate``
+    (rad/s), ``steering_saturated``, ``settle_time`` (s), ``tracking_ok`` (settled, never
+    diverged) and ``tracking_physical`` (driven peak ≤ 0.8 g). ``reward`` stays the planned
+    curve's, ``driven_reward`` is beside it. ``summary.json`` adds each policy's driven figures
+    and records the tracking settings under ``meta.tracking``; ``summary.md`` adds a *Planned
+    against driven* table. With highway traffic the collisions are still those of the planned
+    curve. ``tracking="none"`` writes exactly the files of a study without the option.
+    ``workers`` and ``ray`` change no byte with tracking either; the shard size can change
+    ``max_lateral_tracking_error`` by a hair (a batch of lane changes is integrated until all
+    of them have settled, and a settled one's error can still creep up meanwhile: 5 of the
+    150,000 rows of the default 10,000-episode study, by at most 2.3·10⁻⁵ m, between shards of
+    2,500 and 5,000 episodes), and so its statistics in ``summary.json``.
 
     Outputs are identical (``summary.json`` byte for byte, ``episodes.csv`` row for row) for the
     same arguments whatever ``workers`` and ``ray`` are.
@@ -160,9 +205,17 @@ class StudyArgs:
     )
     shard_episodes: int | None = arg(
         None,
-        "episodes per shard (default: 20000 synthetic, 100 highway or with commonroad-reactive)",
+        "episodes per shard (default: 20000 synthetic, 2500 synthetic with --tracking, 100 "
+        "highway or with commonroad-reactive)",
         metavar="N",
     )
+    tracking: str = arg(
+        "none",
+        "drive every planned lane change on a vehicle model (kinematic or dynamic single-track, "
+        "BMW 320i) and report the driven figures beside the planned ones",
+        choices=TRACKING_MODELS,
+    )
+    actuator_lag: float = arg(0.0, "first-order steering lag of the tracked vehicle, s")
 
     def __post_init__(self) -> None:
         require_int("episodes", self.episodes, minimum=1, maximum=MAX_EPISODES)
@@ -185,15 +238,43 @@ class StudyArgs:
         if self.shard_episodes is not None:
             require_int("shard_episodes", self.shard_episodes, minimum=1,
                         maximum=MAX_SHARD_EPISODES)  # fmt: skip
+        require_choice("tracking", self.tracking, TRACKING_MODELS)
+        lag = require_float("actuator_lag", self.actuator_lag, 0.0, MAX_ACTUATOR_LAG) + 0.0
+        object.__setattr__(self, "actuator_lag", lag)  # a float, never -0.0
+        if self.tracking == "none" and self.actuator_lag != 0:
+            raise ValueError(
+                f"--actuator-lag {self.actuator_lag:g} needs --tracking ks or st "
+                "(the lag is the tracked vehicle's; --tracking is none)"
+            )
+
+    @property
+    def tracking_config(self) -> dict[str, Any] | None:
+        """The tracking settings as plain data (``lc_env.tracking.simulate.tracking_config``
+        takes them back), None without tracking: the model, the BMW 320i by name, and the
+        default controller with ``actuator_lag``."""
+        if self.tracking == "none":
+            return None
+        from lc_env.tracking.simulate import tracking_config
+        from lc_env.validation import config_to_dict
+
+        cfg = tracking_config({"model": self.tracking,
+                               "controller": {"actuator_lag": self.actuator_lag}})  # fmt: skip
+        assert cfg is not None
+        out = config_to_dict(cfg)
+        out["vehicle"] = cfg.vehicle.name  # the named set (bmw320i), not its 19 numbers
+        return out
 
     @property
     def shard_size(self) -> int:
         """Episodes per shard: ``shard_episodes``, or the traffic source's default; with a
         ``commonroad-reactive`` policy, which takes a third of a second per episode, the
         highway default for either source, so that workers share its work and progress shows
-        (the results do not depend on the shard size)."""
+        (the results do not depend on the shard size); with tracking on synthetic traffic,
+        :data:`TRACKED_SHARD_EPISODES`."""
         if self.shard_episodes:
             return self.shard_episodes
         if any(p in REACTIVE_POLICIES for p in self.policies):
             return SHARD_EPISODES["highway"]
+        if self.tracking != "none" and self.traffic == "synthetic":
+            return TRACKED_SHARD_EPISODES
         return SHARD_EPISODES[self.traffic]

@@ -1,11 +1,12 @@
-"""What ``summary.md`` holds: the per-policy summary as a Markdown table, and the paper's
-Monte Carlo means (§IV.D.3) next to ours."""
+"""What ``summary.md`` holds: the per-policy summary as a Markdown table, with tracking the
+planned figures against the driven ones, and the paper's Monte Carlo means (§IV.D.3) next to
+ours."""
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["PAPER_MEANS", "summary_markdown", "paper_comparison_markdown"]
+__all__ = ["PAPER_MEANS", "summary_markdown", "tracking_markdown", "paper_comparison_markdown"]
 
 PAPER_MEANS = {
     # policy: (mean peak lateral acceleration m/s², mean duration s) from paper §IV.D.3 / Fig. 5
@@ -20,7 +21,8 @@ PAPER_MEANS = {
 def summary_markdown(summary: dict[str, Any]) -> str:
     """The per-policy summary as a Markdown table (units in the header). A ``no plan`` column
     (the failure rate; the other columns are over planned episodes) appears when a policy
-    failed to plan some episodes."""
+    failed to plan some episodes. A study with tracking adds :func:`tracking_markdown`'s
+    table after it."""
     meta = summary["meta"]
     failed = [n for n, s in summary["policies"].items() if s.get("failure_rate", 0.0) > 0]
     failures = bool(failed)
@@ -59,6 +61,49 @@ def summary_markdown(summary: dict[str, Any]) -> str:
         lines += ["", f"{', '.join(failed)}: every column but *no plan* and *collisions* is over "
                   "the episodes it planned, not over all of them; compare on the same episodes "
                   "with `benchmarks/research/peer_comparison.py`."]  # fmt: skip
+    text = "\n".join(lines) + "\n"
+    return text + "\n" + tracking_markdown(summary) if "tracking" in meta else text
+
+
+def _rate(s: dict[str, Any], key: str) -> str:
+    return "—" if s.get(key) is None else f"{s[key]:.1%}"
+
+
+def tracking_markdown(summary: dict[str, Any]) -> str:
+    """The *Planned against driven* table of a study with tracking: each policy's mean planned
+    and driven peak |a_y|, jerk and duration, the share of its lane changes whose driven peak
+    exceeds its profile's limit by more than 5 %, and the share that saturated the steering;
+    then which policies had lane changes that did not settle or were beyond linear tyres."""
+    cfg = summary["meta"]["tracking"]
+    lag = cfg["controller"]["actuator_lag"]
+    lines = [
+        f"Planned against driven: every planned lane change driven on the {cfg['model'].upper()} "
+        f"model, {cfg['vehicle']}, steering lag {lag:g} s, control step {cfg['dt'] * 1e3:g} ms "
+        "(means over the planned lane changes; planned jerk: the curve's peak |jerk| between "
+        "its ends, driven jerk: of a_y sampled at 10 Hz).",
+        "",
+        "| policy | planned peak a_y (m/s²) | driven peak a_y | planned jerk (m/s³) | "
+        "driven jerk | planned T (s) | driven T | driven > limit + 5 % | saturated |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    flagged = []
+    for name, s in summary["policies"].items():
+        if s["duration"] is None or s.get("driven_duration") is None:  # planned no episode
+            lines.append(f"| {name} |" + " — |" * 8)
+            continue
+        figures = [s[k]["mean"] for k in ("peak_lateral_accel", "driven_peak_lateral_accel",
+                   "lateral_jerk", "driven_lateral_jerk", "duration", "driven_duration")]  # fmt: skip
+        cells = [f"{v:.3f}" if i < 2 else f"{v:.2f}" for i, v in enumerate(figures)]
+        cells += [_rate(s, "driven_exceeds_rate"), _rate(s, "steering_saturated_rate")]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        bad = [f"{s[k]:.2%} {what}" for k, what in (("tracking_failed_rate", "not settled"),
+               ("tracking_unphysical_rate", "above 0.8 g")) if s.get(k)]  # fmt: skip
+        if bad:
+            flagged.append(f"{name} ({', '.join(bad)})")
+    if flagged:
+        lines += ["", "Lane changes flagged by the tracking (counted in the figures above; "
+                  "`tracking_ok`, `tracking_physical` in episodes.csv): "
+                  + "; ".join(flagged) + "."]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.evaluation.shards import CSV_COLUMNS
+from planner.evaluation.shards import CSV_COLUMNS, TRACKING_FLAGS, csv_columns
 
 __all__ = ["read_episodes", "PARQUET_INSTALL_HINT", "READ_CHUNK_ROWS"]
 
@@ -29,8 +29,11 @@ READ_CHUNK_ROWS = 16_384
 _CSV_COLUMNS_0_2 = CSV_COLUMNS[:-2]
 """``episodes.csv``'s header before the ``family`` and ``planned`` columns (still read)."""
 
+_TRACKED_COLUMNS = csv_columns(tracking=True)
+"""The header of a study run with tracking (the driven columns after the others)."""
+
 _INTS = ("episode", "seed")
-_BOOLS = ("meets_limit", "collision", "clamped", "planned")  # written as 0/1
+_BOOLS = ("meets_limit", "collision", "clamped", "planned", *TRACKING_FLAGS)  # written as 0/1
 _STRS = ("policy", "profile", "head", "family")
 
 _FIRST_WIDTH = {"policy": 64, "profile": 16, "head": 16, "family": 16}
@@ -45,7 +48,9 @@ def read_episodes(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
     Floats come back exactly (the CSV holds their ``repr``, NaN where a policy planned no lane
     change); ``meets_limit``, ``collision``, ``clamped`` and ``planned`` are bool, ``episode``
     and ``seed`` int64, ``head``, ``policy``, ``profile`` and ``family`` str (as wide as their
-    longest value). A CSV written before the ``family`` and ``planned`` columns reads with
+    longest value); a study run with tracking also has the driven columns
+    (:data:`~planner.evaluation.shards.TRACKING_COLUMNS`, its flags bool). A CSV written
+    before the ``family`` and ``planned`` columns reads with
     ``family`` "" and ``planned`` True. The CSV is parsed in chunks of :data:`READ_CHUNK_ROWS`
     rows, so memory is the returned arrays plus one chunk; a Parquet file is read whole.
     """
@@ -54,7 +59,7 @@ def read_episodes(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
     with open(path, encoding="utf-8") as fh:
         first = fh.readline()
         header = tuple(next(csv.reader([first]), ()))
-        if header not in (CSV_COLUMNS, _CSV_COLUMNS_0_2):
+        if header not in (CSV_COLUMNS, _CSV_COLUMNS_0_2, _TRACKED_COLUMNS):
             raise ValueError(f"{path}: not a study's episodes.csv (header {list(header[:4])} …)")
         parts: dict[str, dict[str, list[np.ndarray]]] = {}
         start = 2  # the file's line number of the chunk's first row
@@ -128,7 +133,8 @@ def _read_parquet(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
     import pyarrow.parquet as pq
 
     table = pq.read_table(path)
-    if table.column_names != list(CSV_COLUMNS):
+    columns = tuple(table.column_names)
+    if columns not in (CSV_COLUMNS, _TRACKED_COLUMNS):
         raise ValueError(
             f"{path}: not a study's episodes.parquet (columns {table.column_names[:4]} …)"
         )
@@ -141,6 +147,6 @@ def _read_parquet(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarra
             c: np.asarray(sub.column(c).to_pylist(), dtype=str)
             if c in _STRS
             else sub.column(c).to_numpy()
-            for c in CSV_COLUMNS
+            for c in columns
         }
     return out

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.evaluation.shards import CSV_COLUMNS, SUMMARY_COLUMNS, ShardOutput, parquet_schema
+from planner.evaluation.shards import ShardOutput, csv_columns, parquet_schema, summary_columns
 
 __all__ = ["ShardSpool"]
 
@@ -20,13 +20,16 @@ __all__ = ["ShardSpool"]
 class ShardSpool:
     """The shards' outputs in ``directory`` (inside the result's temporary directory), until
     merged. The summary columns of one policy are in memory at a time
-    (:data:`planner.evaluation.resources.BYTES_PER_EPISODE`).
+    (:data:`planner.evaluation.resources.BYTES_PER_EPISODE`). ``tracking``: the shards carry
+    the tracking columns (:func:`~planner.evaluation.shards.csv_columns`).
     """
 
-    def __init__(self, directory: Path, n_shards: int, n_policies: int) -> None:
+    def __init__(
+        self, directory: Path, n_shards: int, n_policies: int, tracking: bool = False
+    ) -> None:
         self.dir = directory
         self.dir.mkdir()
-        self.n_shards, self.n_policies = n_shards, n_policies
+        self.n_shards, self.n_policies, self.tracking = n_shards, n_policies, tracking
         self.seconds: dict[int, float] = {}
 
     def _name(self, k: int, suffix: str) -> Path:
@@ -42,10 +45,11 @@ class ShardSpool:
 
     def columns(self, j: int) -> dict[str, np.ndarray]:
         """Policy ``j``'s summary columns over every shard (each shard's file opened once)."""
-        parts: dict[str, list[np.ndarray]] = {name: [] for name in SUMMARY_COLUMNS}
+        names = summary_columns(self.tracking)
+        parts: dict[str, list[np.ndarray]] = {name: [] for name in names}
         for k in range(self.n_shards):
             with np.load(self._name(k, "npz"), allow_pickle=False) as z:
-                for name in SUMMARY_COLUMNS:
+                for name in names:
                     parts[name].append(z[f"{j}/{name}"])
         return {name: np.concatenate(p) for name, p in parts.items()}
 
@@ -61,7 +65,7 @@ class ShardSpool:
     def write_csv(self, path: Path) -> None:
         """``episodes.csv``: the header, then each policy's rows, shard after shard."""
         with open(path, "wb") as dst:
-            dst.write((",".join(CSV_COLUMNS) + "\n").encode())
+            dst.write((",".join(csv_columns(self.tracking)) + "\n").encode())
             for j in range(self.n_policies):
                 for k in range(self.n_shards):
                     with open(self._name(k, f"p{j:03d}.rows"), "rb") as src:
@@ -71,7 +75,7 @@ class ShardSpool:
         """``episodes.parquet``: each policy's shards as row groups, in the CSV's order."""
         import pyarrow.parquet as pq
 
-        with pq.ParquetWriter(path, parquet_schema(), compression="zstd") as writer:
+        with pq.ParquetWriter(path, parquet_schema(self.tracking), compression="zstd") as writer:
             for j in range(self.n_policies):
                 for k in range(self.n_shards):
                     writer.write_table(pq.read_table(self._name(k, f"p{j:03d}.rows")))

@@ -158,6 +158,7 @@ def _resolve_policies(args: StudyArgs) -> tuple[list[Policy], dict[str, str]]:
 def _jobs(args: StudyArgs, policies: list[Policy]) -> list[ShardJob]:
     seeds = episode_seeds(args.seed, args.episodes)
     specs = tuple(p.name for p in policies)
+    tracking = args.tracking_config
     return [
         ShardJob(
             k,
@@ -169,6 +170,7 @@ def _jobs(args: StudyArgs, policies: list[Policy]) -> list[ShardJob]:
             args.safety_check,
             args.records,
             args.family,
+            tracking,
         )
         for k, (a, b) in enumerate(plan_shards(args.episodes, args.shard_size))
     ]
@@ -235,7 +237,7 @@ def run_study(args: StudyArgs) -> StudyResult:
         remember_policies(jobs[0].policies, args.lane_width, policies, args.family)
         out = Path(args.out)
         with atomic_directory(out, "benchmark") as tmp:
-            spool = ShardSpool(tmp / ".shards", len(jobs), len(policies))
+            spool = ShardSpool(tmp / ".shards", len(jobs), len(policies), args.tracking != "none")
             _run_shards(args, jobs, spool)
             summary = _summarise(args, spool, policies)
             compute_time = time.perf_counter() - t0

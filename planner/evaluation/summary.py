@@ -1,8 +1,9 @@
 """What ``summary.json`` holds: each policy's statistics over its episodes, and the study's meta.
 
 Every number is computed from the spooled summary columns
-(:data:`~planner.evaluation.shards.SUMMARY_COLUMNS` of :mod:`planner.evaluation.shards`) of one
-policy at a time.
+(:func:`~planner.evaluation.shards.summary_columns` of :mod:`planner.evaluation.shards`) of one
+policy at a time; with tracking, ``meta.tracking`` holds the tracking settings and each policy
+its driven figures beside the planned ones.
 """
 
 from __future__ import annotations
@@ -36,7 +37,12 @@ def stats(x: np.ndarray) -> dict[str, float] | None:
 
 def policy_summary(p: Policy, rec: dict[str, np.ndarray], family: str = "cubic") -> dict:
     """One policy's summary. Trajectory statistics are over the episodes it planned (all of
-    them but a peer planner's failures, counted in ``failure_rate``); collisions over all."""
+    them but a peer planner's failures, counted in ``failure_rate``); collisions over all. A
+    study with tracking adds the driven figures (:func:`_driven_summary`): keys
+    ``driven_peak_lateral_accel``, ``driven_duration``, ``driven_lateral_jerk``,
+    ``max_lateral_tracking_error`` (statistics), ``mean_driven_reward``, and the rates
+    ``driven_exceeds_rate``, ``steering_saturated_rate``, ``tracking_failed_rate``,
+    ``tracking_unphysical_rate``."""
     episodes = len(rec["planned"])
     collision_rate = float(np.mean(rec["collision"]))
     ok = rec["planned"]
@@ -70,9 +76,33 @@ def policy_summary(p: Policy, rec: dict[str, np.ndarray], family: str = "cubic")
         "lateral_jerk": stats(rec["lateral_jerk"]),
         "rms_lateral_jerk": stats(rec["rms_lateral_jerk"]),
     }
+    if "driven_peak_lateral_accel" in rec:  # the study drove its lane changes
+        out |= _driven_summary(rec)
     if rec["head_bp"].any():
         out["p_head_rate"] = float(np.mean(rec["head_p"]))
     return out
+
+
+def _driven_summary(rec: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The driven figures of a policy's planned episodes ``rec`` (a study with tracking): the
+    statistics of the driven peak |a_y|, duration, jerk and the max lateral tracking error,
+    the mean driven reward, and the shares that exceed the profile's limit by more than 5 %,
+    saturated the steering, did not settle (or diverged) and were beyond linear tyres."""
+
+    def share(x: np.ndarray) -> float | None:
+        return float(np.mean(x)) if len(x) else None
+
+    return {
+        "driven_peak_lateral_accel": stats(rec["driven_peak_lateral_accel"]),
+        "driven_duration": stats(rec["driven_duration"]),
+        "driven_lateral_jerk": stats(rec["driven_lateral_jerk"]),
+        "max_lateral_tracking_error": stats(rec["max_lateral_tracking_error"]),
+        "mean_driven_reward": share(rec["driven_reward"]),
+        "driven_exceeds_rate": share(rec["driven_exceeds"]),
+        "steering_saturated_rate": share(rec["steering_saturated"]),
+        "tracking_failed_rate": share(~rec["tracking_ok"]),
+        "tracking_unphysical_rate": share(~rec["tracking_physical"]),
+    }
 
 
 def study_summary(
@@ -90,6 +120,7 @@ def study_summary(
             "lane_width": args.lane_width,
             "safety_check": args.safety_check,
             "family": args.family,
+            **({"tracking": args.tracking_config} if args.tracking != "none" else {}),
             "scenarios": {
                 "speed_kmh": stats(mps_to_kmh(scenario["speed"])),
                 "sx_min": stats(scenario["sx_min"]),
