@@ -173,6 +173,7 @@ def test_the_same_scenario_twice_is_refused(tmp_path):
         read_commonroad(tmp_path)
 
 
+@pytest.mark.slow
 def test_an_upper_case_suffix_reads_and_ids_name_their_scenario(tmp_path, us101):
     vehicles = [(1, 0.0, 20.0, cubic_lane_change(80.0, 80.0, 0.0, W), 110)]
     plain = write_scenario(tmp_path / "a.xml", vehicles)
@@ -266,6 +267,7 @@ def test_bad_paths_and_options_are_refused(tmp_path, capsys):
     assert len(err) == 2 and "--skip-invalid" in err[0] and "--vehicle-class" in err[1]
 
 
+@pytest.mark.slow
 def test_selection_by_obstacle_and_time(us101):
     one = US101 / "USA_US101-24_2_T-1.xml.gz"
     ex = extract_lane_changes(one, obstacle_ids=[64, "74"])

@@ -111,12 +111,14 @@ def test_the_summary_and_the_markdown_carry_the_driven_figures(tracked):
     assert f"| {s['driven_peak_lateral_accel']['mean']:.3f} |" in row
 
 
+@pytest.mark.slow
 def test_workers_change_no_byte_with_tracking(tracked, tmp_path):
     _study(tmp_path / "two", tracking="st", actuator_lag=0.1, workers=2)
     for name in OUTPUTS:
         assert (tracked[1] / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
 
 
+@pytest.mark.slow
 def test_the_shard_size_changes_at_most_a_hair_of_the_tracking_error(tracked, tmp_path):
     # A batch of lane changes runs until all have settled: a settled one's error can still
     # creep up by ~1e-5 m meanwhile, so its batch-mates (the shard) can change that figure.
@@ -129,6 +131,7 @@ def test_the_shard_size_changes_at_most_a_hair_of_the_tracking_error(tracked, tm
                 assert np.array_equal(res.records[name][c], rec[c]), (name, c)
 
 
+@pytest.mark.slow
 def test_parquet_records_carry_the_driven_columns(tracked, tmp_path):
     pytest.importorskip("pyarrow")
     _study(tmp_path / "pq", tracking="st", actuator_lag=0.1, records="parquet")

@@ -50,6 +50,7 @@ def test_the_cubic_asks_more_of_the_steering_than_the_quintic():
     assert np.all(cubic.max_steering_rate > quintic.max_steering_rate)
 
 
+@pytest.mark.slow
 def test_the_step_converges():
     sx = _optimum("quintic", "baseline")
     fine = track(V, sx, SY, "quintic", {"dt": 0.005})
@@ -58,6 +59,7 @@ def test_the_step_converges():
     assert coarse.duration == pytest.approx(fine.duration, abs=0.02)
 
 
+@pytest.mark.slow
 def test_kinematic_model_and_an_actuator_lag_track_too():
     sx = _optimum("quintic", "baseline")
     ks = track(V, sx, SY, "quintic", "ks")

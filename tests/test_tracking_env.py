@@ -60,6 +60,7 @@ def test_a_lane_change_the_vehicle_cannot_complete_scores_worse_than_its_plan():
     assert info["driven_duration"] > info["duration"] + 1.0  # the whole window, not the crash
 
 
+@pytest.mark.slow
 def test_the_vector_env_drives_the_same_episodes():
     n = 6
     venv = gym.make_vec("LaneChange-v0", num_envs=n, tracking="st", autoreset_mode="SAME_STEP")
