@@ -378,6 +378,17 @@ SECTIONS: tuple[Section, ...] = (
         timing=True,
     ),
     Section(
+        "driven_study",
+        "every policy's planned against driven lane changes by speed, both families, lags 0 and "
+        "0.1 s, and the main job's time with --tracking st",
+        (Run(_script("driven_study", "--json", "{tmp}/d.json", "--figure",
+                     "{tmp}/planned_vs_driven.png"),
+             _script("driven_study", "--quick", "--json", "{tmp}/d.json"),
+             {"driven": "d.json"}, ok_codes=(0, 1)),),
+        timing=True,
+        figures={"planned_vs_driven.png": "planned_vs_driven.png"},
+    ),
+    Section(
         "study_scaling",
         "sharded studies: speed-up with workers and Ray, memory of a 10^6-episode study",
         (Run(_script("study_scaling", "--json", "{tmp}/s.json"),

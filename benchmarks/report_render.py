@@ -935,6 +935,10 @@ def _tracking_table(r: dict) -> str:
     return _renderer_module("tracking_targets").table(r["targets"]["results"])
 
 
+def _driven_study_table(r: dict) -> str:
+    return _renderer_module("driven_study").table(r["driven"]["results"])
+
+
 BLOCKS: dict[str, dict[str, Callable[[dict], str]]] = {
     "main_study": {"headline": main_headline, "table": main_table, "paper": main_paper},
     "highway_study": {"table": highway_table},
@@ -968,6 +972,7 @@ BLOCKS: dict[str, dict[str, Callable[[dict], str]]] = {
     "realism": {"table": _realism_table},
     "peer_control": {"table": _peer_control_table},
     "tracking_targets": {"table": _tracking_table},
+    "driven_study": {"table": _driven_study_table},
 }
 """Section → block name → the function making the block from the section's ``results``."""
 

@@ -26,6 +26,8 @@ BACKGROUND = {
     "test_study_scaling": ("study_scaling", ["--highway-episodes", "2", "--synthetic-episodes",
                                              "20", "--no-ray", "--no-parquet", "--policies",
                                              "oracle-comfort", "benchmark-1"]),
+    "test_driven_study": ("driven_study", ["--episodes", "40", "--lags", "0.1", "--policies",
+                                           "oracle-baseline", "benchmark-1", "always-shortest"]),
 }  # fmt: skip
 """Test → (script, arguments) of the scripts that mostly wait for the ``lc-planner benchmark``
 processes they start: run as ``python SCRIPT.py ARGS --json FILE``, one after the other, in a
@@ -94,7 +96,7 @@ def _background_result(background, test: str) -> dict:
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 27
+    assert len(SCRIPTS) == 28
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -459,3 +461,33 @@ def test_artifact_provenance_lists_every_shipped_model(tmp_path, capsys):
     with pytest.raises(SystemExit):
         load_script("artifact_provenance").main(["--retrain", "nope"])
     assert "'nope' is not a shipped model" in capsys.readouterr().err
+
+
+def test_driven_study(_background, tmp_path):
+    module = load_script("driven_study")
+    doc = _background_result(_background, "test_driven_study")
+    r = doc["results"]
+    studies = r["studies"]
+    assert [(s["family"], s["actuator_lag"]) for s in studies] == [("cubic", 0.1), ("quintic", 0.1)]
+    names = {"oracle-baseline", "benchmark-1", "always-shortest"}
+    for s in studies:
+        assert set(s["policies"]) == names and s["tracking"]["controller"]["actuator_lag"] == 0.1
+        assert s["command"].startswith("lc-planner benchmark --episodes 40")
+        for p in s["policies"].values():
+            assert sum(b["n"] for b in p["bands"]) == p["all"]["n"] == 40
+            for part in (p["all"], *p["bands"]):
+                for key in ("exceeds_rate", "planned_exceeds_rate", "flagged_rate"):
+                    assert 0.0 <= part[key] <= 1.0
+    cubic, quintic = (s["policies"]["oracle-baseline"]["all"] for s in studies)
+    # The quintic is driven as planned; the cubic's steps of a_y at both ends are not, and the
+    # 10 Hz filter sees them in its plan's jerk where the closed form between the ends does not.
+    assert abs(quintic["peak_ratio"] - 1.0) < 0.05 and cubic["peak_ratio"] > 1.05
+    assert cubic["planned_jerk_10hz"] > 5 * cubic["planned_jerk"]
+    assert cubic["exceeds_rate"] >= cubic["planned_exceeds_rate"]
+    assert r["main_job"]["episodes"] == 40 and r["main_job"]["policies"] == sorted(
+        names, key=["oracle-baseline", "benchmark-1", "always-shortest"].index
+    )
+    text = module.table(r)
+    assert "| oracle-baseline | cubic, lag 0.1 s |" in text and "| 20–40 |" in text
+    module.figure(studies, str(tmp_path / "f.png"))
+    assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

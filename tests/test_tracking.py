@@ -139,3 +139,33 @@ def test_bad_settings_are_refused():
         track([0.1], [50.0], SY)
     with pytest.raises(ValueError, match="sx must be finite"):
         track([20.0], [np.nan], SY)
+
+
+def test_the_plan_under_the_driven_jerks_filter():
+    from lc_env.tracking.scores import sampled_planned_jerk
+    from lc_env.tracking.simulate import JERK_SAMPLE
+
+    rng = np.random.default_rng(3)
+    v, sx = rng.uniform(5.0, 34.0, 300), rng.uniform(5.0, 250.0, 300)
+    for name in ("cubic", "quintic"):
+        fam = family(name)
+        got = sampled_planned_jerk(v, sx, 3.5, name)
+        for i in range(0, 300, 37):  # a per-lane-change loop on its own time grid
+            t = np.arange(0.0, sx[i] / v[i] + 1.0, JERK_SAMPLE)
+            r = v[i] * t / sx[i]
+            a = np.where((r > 0) & (r < 1), v[i] ** 2 * 3.5 / sx[i] ** 2, 0.0) * fam.shape(
+                np.clip(r, 0.0, 1.0), 2
+            )
+            assert got[i] == pytest.approx(np.abs(np.diff(a)).max() / JERK_SAMPLE, rel=1e-12)
+        closed_form = fam.peak_jerk * 3.5 * v**3 / sx**3
+        if name == "quintic":  # smooth: a difference quotient never beats the derivative
+            assert (got <= closed_form * (1 + 1e-9)).all()
+        else:  # the cubic's a_y steps from 0 to its peak at the start
+            step = fam.peak_accel * 3.5 * v**2 / sx**2
+            assert (got >= step * (1 - 2 * JERK_SAMPLE * v / sx) / JERK_SAMPLE * (1 - 1e-9)).all()
+    with pytest.raises(ValueError, match="speed"):
+        sampled_planned_jerk([0.0], 50.0, 3.5)
+    with pytest.raises(ValueError, match="sx"):
+        sampled_planned_jerk([20.0], float("nan"), 3.5)
+    with pytest.raises(ValueError, match="sy"):
+        sampled_planned_jerk([20.0], 50.0, float("inf"))

@@ -146,24 +146,9 @@ def geometric_peak(fam: Family, speed: np.ndarray, sx: np.ndarray) -> np.ndarray
     return out
 
 
-def planned_jerk_10hz(fam: Family, speed: np.ndarray, sx: np.ndarray, window: float) -> np.ndarray:
-    """The driven jerk's filter on the plan: peak |Δa_y / Δt| of the planned a_y = V² y''(V t)
-    sampled every :data:`~lc_env.tracking.simulate.JERK_SAMPLE` s from the start (0 before
-    and after the lane change, as the driven a_y is), m/s³."""
-    from lc_env.tracking.simulate import JERK_SAMPLE
-
-    out = np.empty(len(sx))
-    for i, (v, s) in enumerate(zip(speed, sx)):
-        t = np.arange(0.0, s / v + window + JERK_SAMPLE, JERK_SAMPLE)
-        r = v * t / s
-        inside = (r > 0.0) & (r < 1.0)
-        a = np.where(inside, v * v * SY / s**2 * fam.shape(np.clip(r, 0.0, 1.0), 2), 0.0)
-        out[i] = np.max(np.abs(np.diff(a))) / JERK_SAMPLE
-    return out
-
-
 def driven_row(model: str, fam_name: str, profile: str, lag: float, args: Args) -> dict:
     """One row of part 1: a profile's optimum driven at every speed of ``args.speeds``."""
+    from lc_env.tracking.scores import sampled_planned_jerk
     from lc_env.tracking.simulate import TrackingConfig, track
 
     fam = FAMILIES[fam_name]
@@ -174,7 +159,7 @@ def driven_row(model: str, fam_name: str, profile: str, lag: float, args: Args) 
     d = track(v, sx, SY, fam_name, cfg)
     planned = fam.peak_accel * SY * v**2 / sx**2
     geometric = geometric_peak(fam, v, sx)
-    jerk_10hz = planned_jerk_10hz(fam, v, sx, cfg.settle_window)
+    jerk_10hz = sampled_planned_jerk(v, sx, SY, fam)
     speeds = []
     for i in range(len(v)):
         got = d.row(i)

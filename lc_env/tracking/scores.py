@@ -29,11 +29,13 @@ from typing import Any
 import numpy as np
 
 from lc_env.families import Family
+from lc_env.families import family as _family
 from lc_env.optimum import within_limit
 from lc_env.scoring import RewardConfig, reference_duration
-from lc_env.tracking.simulate import Driven
+from lc_env.tracking.simulate import JERK_SAMPLE, Driven
+from lc_env.validation import as_float_array
 
-__all__ = ["DRIVEN_KEYS", "driven_info", "driven_reward"]
+__all__ = ["DRIVEN_KEYS", "driven_info", "driven_reward", "sampled_planned_jerk"]
 
 DRIVEN_KEYS = {
     "driven_peak_lateral_accel": "peak_lateral_accel",
@@ -78,3 +80,42 @@ def driven_info(d: Driven, a_lim: float) -> dict[str, np.ndarray]:
     info = {key: getattr(d, name) for key, name in DRIVEN_KEYS.items()}
     info["driven_meets_limit"] = np.asarray(within_limit(d.peak_lateral_accel, a_lim))
     return info
+
+
+def sampled_planned_jerk(
+    speed: object, sx: object, sy: object, family: str | Family = "cubic"
+) -> np.ndarray:
+    """The driven jerk's filter applied to the plan, m/s³, (N,): peak |Δa_y / Δt| of the planned
+    lateral acceleration a_y(t) = V_s² y''(V_s t) sampled every
+    :data:`~lc_env.tracking.simulate.JERK_SAMPLE` s from the start, 0 before and after the lane
+    change as the driven a_y is. Set beside ``driven_lateral_jerk`` it compares like with like:
+    the closed-form jerk between the ends (the study's ``lateral_jerk``) leaves out the cubic's
+    steps of a_y at both ends, which this filter turns into a jerk of the step over 0.1 s.
+
+    Args:
+        speed: V_s, m/s, (N,) (> 0).
+        sx: S_x, m, (N,) or one value (> 0).
+        sy: S_y, m, (N,) or one value.
+        family: ``"cubic"`` or ``"quintic"``.
+    """
+    fam = _family(family)
+    v = np.asarray(as_float_array("speed", speed), dtype=np.float64).reshape(-1)
+    sx_a = np.broadcast_to(np.asarray(as_float_array("sx", sx), dtype=np.float64), v.shape)
+    sy_a = np.broadcast_to(np.asarray(as_float_array("sy", sy), dtype=np.float64), v.shape)
+    for name, arr in (("speed", v), ("sx", sx_a)):
+        if not (np.isfinite(arr).all() and (arr > 0).all()):
+            raise ValueError(f"{name} must be finite and > 0, got {arr!r}")
+    if not np.isfinite(sy_a).all():
+        raise ValueError(f"sy must be finite, got {sy_a!r}")
+    out = np.empty(v.size)
+    order = np.argsort(sx_a / v, kind="stable")
+    for start in range(0, v.size, 1024):  # sorted by duration: similar grid lengths per block
+        i = order[start : start + 1024]
+        # Samples k · JERK_SAMPLE up to one past the end: later ones are 0 like the last.
+        k = np.arange(int(np.ceil(float((sx_a[i] / v[i]).max()) / JERK_SAMPLE)) + 2)
+        r = v[i, None] * (k * JERK_SAMPLE)[None, :] / sx_a[i, None]
+        inside = (r > 0.0) & (r < 1.0)
+        curve = fam.shape(np.clip(r, 0.0, 1.0), 2)
+        a = np.where(inside, (v[i] ** 2 * sy_a[i] / sx_a[i] ** 2)[:, None] * curve, 0.0)
+        out[i] = np.abs(np.diff(a, axis=1)).max(axis=1) / JERK_SAMPLE
+    return out

@@ -221,17 +221,24 @@ class _Path:
         """(y, y', y'') at x, (n,) or (n, M) (row i on path i): the shape inside [0, S_x],
         straight lines outside."""
         sx, sy = (self.sx, self.sy) if x.ndim == 1 else (self.sx[:, None], self.sy[:, None])
+        rc = np.clip(x / sx, 0.0, 1.0)
+        return (sy * self.fam.shape(rc, 0), *self._slopes(x, sx, sy, rc))
+
+    def _slopes(
+        self, x: np.ndarray, sx: np.ndarray, sy: np.ndarray, rc: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(y', y'') at x, given x / S_x clipped to [0, 1] (``rc``)."""
         r = x / sx
         inside = (r > 0.0) & (r < 1.0)
-        rc = np.clip(r, 0.0, 1.0)
-        y = sy * self.fam.shape(rc, 0)
         dy = np.where(inside, sy / sx * self.fam.shape(rc, 1), 0.0)
         ddy = np.where(inside, sy / sx**2 * self.fam.shape(rc, 2), 0.0)
-        return y, dy, ddy
+        return dy, ddy
 
     def curvature(self, x: np.ndarray) -> np.ndarray:
-        """κ (1/m, positive to the left) of the paths at x (n,)."""
-        _, dy, ddy = self.eval(x)
+        """κ (1/m, positive to the left) of the paths at x (n, M) (row i on path i)."""
+        sx, sy = self.sx[:, None], self.sy[:, None]
+        # The preview evaluates M points a step: y itself is not needed there.
+        dy, ddy = self._slopes(x, sx, sy, np.clip(x / sx, 0.0, 1.0))
         return ddy / (1.0 + dy * dy) ** 1.5
 
     def foot(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
