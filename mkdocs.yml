@@ -147,5 +147,8 @@ nav:
           - planner.columns: reference/planner.columns.md
           - planner.limits: reference/planner.limits.md
           - planner.parallel: reference/planner.parallel.md
+          - planner.ray_cluster: reference/planner.ray_cluster.md
+          - planner.labels: reference/planner.labels.md
+          - planner.tracking: reference/planner.tracking.md
           - planner.provenance: reference/planner.provenance.md
           - planner.reproducibility: reference/planner.reproducibility.md

@@ -378,6 +378,33 @@ SECTIONS: tuple[Section, ...] = (
         timing=True,
     ),
     Section(
+        "driven_optimum",
+        "where the optimum of the driven lane change leaves the closed form, and the "
+        "monotonicity its search relies on",
+        (Run(_script("driven_optimum", "--json", "{tmp}/o.json"),
+             _script("driven_optimum", "--quick", "--json", "{tmp}/o.json"),
+             {"optimum": "o.json"}),),
+    ),
+    Section(
+        "driven_planners",
+        "planners trained on the driven lane change's optimum (cubic, 0.1 s steering lag) "
+        "against today's, the closed form and the tracked optimum, all driven",
+        # The full run keeps its models in results/driven-models (ignored by git), to be
+        # looked at, or shipped, after the report.
+        (Run(("lc-planner", "train", "--tracking", "st", "--actuator-lag", "0.1", "--workers",
+              "2", "--no-progress", "--out", "results/driven-models"),
+             ("lc-planner", "train", "--models", "benchmark-3", "--tracking", "st",
+              "--actuator-lag", "0.1", "--n-mobility", "40", "--max-epochs", "2",
+              "--no-progress", "--out", "{tmp}/models"),
+             {}, stdout="train"),
+         Run(_script("driven_planners", "--models", "results/driven-models", "--json",
+                     "{tmp}/p.json"),
+             _script("driven_planners", "--models", "{tmp}/models", "--episodes", "200",
+                     "--repeat", "1", "--json", "{tmp}/p.json"),
+             {"planners": "p.json"}, ok_codes=(0, 1))),
+        timing=True,
+    ),
+    Section(
         "driven_study",
         "every policy's planned against driven lane changes by speed, both families, lags 0 and "
         "0.1 s, and the main job's time with --tracking st",

@@ -935,6 +935,14 @@ def _tracking_table(r: dict) -> str:
     return _renderer_module("tracking_targets").table(r["targets"]["results"])
 
 
+def _driven_optimum_table(r: dict) -> str:
+    return _renderer_module("driven_optimum").table(r["optimum"]["results"])
+
+
+def _driven_planners_table(r: dict) -> str:
+    return _renderer_module("driven_planners").table(r["planners"]["results"])
+
+
 def _driven_study_table(r: dict) -> str:
     return _renderer_module("driven_study").table(r["driven"]["results"])
 
@@ -973,6 +981,8 @@ BLOCKS: dict[str, dict[str, Callable[[dict], str]]] = {
     "peer_control": {"table": _peer_control_table},
     "tracking_targets": {"table": _tracking_table},
     "driven_study": {"table": _driven_study_table},
+    "driven_optimum": {"table": _driven_optimum_table},
+    "driven_planners": {"table": _driven_planners_table},
 }
 """Section → block name → the function making the block from the section's ``results``."""
 

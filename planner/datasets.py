@@ -17,12 +17,19 @@
 
 Columns of ``X`` are ``[speed (m/s), sx_min (m), sx_max (m)]``; ``y`` is S_x* (m) and
 ``feasible`` says whether the profile's limit can be met inside the range (DESIGN.md).
+
+With ``tracking`` the labels are the optimum of the driven lane change instead
+(:func:`lc_env.tracking.optimum.tracked_optimal_sx`: the shortest S_x on a 0.1 m grid whose lane
+change, driven on the vehicle model by the tracking controller, meets the limit on the driven
+peak |a_y|), and ``feasible`` says whether one does; the tracking settings are recorded in the
+dataset, its CSV (a ``tracking`` column of JSON) and a trained planner's data source.
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -53,6 +60,7 @@ __all__ = [
     "DEFAULT_SIZES",
     "KMH",
     "make_dataset",
+    "tracking_dict",
     "baseline_grid",
     "lhs_scenarios",
     "off_grid_scenarios",
@@ -112,6 +120,10 @@ class Dataset(ScenarioColumns):
         feasible: (N,) bool, whether ``a_lim`` can be met inside [sx_min, sx_max].
         family: the trajectory family whose optimum the labels are (``"cubic"``, the paper's,
             or ``"quintic"``; :mod:`lc_env.families`).
+        tracking: None (the labels are the planned curve's closed-form optimum), or the
+            tracking settings whose driven optimum they are, as plain data
+            (:meth:`lc_env.tracking.simulate.TrackingConfig.to_dict`; a mapping of its fields,
+            ``"st"`` or ``"ks"`` is taken and stored so).
     """
 
     profile: str
@@ -121,8 +133,10 @@ class Dataset(ScenarioColumns):
     y: np.ndarray
     feasible: np.ndarray
     family: str = "cubic"
+    tracking: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "tracking", tracking_dict(self.tracking))
         if self.X.ndim != 2 or self.X.shape[1] != 3:
             raise ValueError(f"X must have shape (N, 3), got {self.X.shape}")
         n = self.X.shape[0]
@@ -144,6 +158,7 @@ class Dataset(ScenarioColumns):
             self.y[index].copy(),
             self.feasible[index].copy(),
             self.family,
+            self.tracking,
         )
 
     def split(
@@ -186,7 +201,10 @@ class Dataset(ScenarioColumns):
         """Write the dataset to ``path`` as CSV with a header, atomically."""
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow((*self.COLUMNS, "family"))  # family: optional on reading
+        # family, tracking: optional on reading; tracking written only when the labels are
+        # driven, so a planned dataset's file is what it always was.
+        tracked = () if self.tracking is None else (_tracking_json(self.tracking),)
+        writer.writerow((*self.COLUMNS, "family", *(("tracking",) if tracked else ())))
         for (v, lo, hi), ys, ok in zip(self.X.tolist(), self.y.tolist(), self.feasible.tolist()):
             writer.writerow(
                 [
@@ -200,6 +218,7 @@ class Dataset(ScenarioColumns):
                     repr(self.a_lim),
                     repr(self.lane_width),
                     self.family,
+                    *tracked,
                 ]
             )
         atomic_write_text(path, buf.getvalue())
@@ -232,15 +251,40 @@ class Dataset(ScenarioColumns):
         if len(families) != 1 or not families <= set(FAMILIES):
             raise ValueError(f"{path}: column family: expected one of {', '.join(FAMILIES)}, "
                              f"found {sorted(families)}")  # fmt: skip
-        return cls(
-            profile=profiles.pop(),
-            a_lim=float(column("a_lim")[0]),
-            lane_width=float(column("lane_width")[0]),
-            X=X,
-            y=column("sx_star"),
-            feasible=column("feasible").astype(bool),
-            family=families.pop(),
-        )
+        trackings = {r.get("tracking") or "" for r in rows}
+        if len(trackings) != 1:
+            raise ValueError(f"{path}: column tracking: expected one value, found "
+                             f"{len(trackings)}")  # fmt: skip
+        text = trackings.pop()
+        try:
+            tracking = json.loads(text) if text else None
+            return cls(
+                profile=profiles.pop(),
+                a_lim=float(column("a_lim")[0]),
+                lane_width=float(column("lane_width")[0]),
+                X=X,
+                y=column("sx_star"),
+                feasible=column("feasible").astype(bool),
+                family=families.pop(),
+                tracking=tracking,
+            )
+        except (ValueError, TypeError) as exc:  # (json's errors are ValueErrors)
+            raise ValueError(f"{path}: column tracking: {exc}") from None
+
+
+def tracking_dict(tracking: object) -> dict[str, Any] | None:
+    """``tracking`` (None, ``"st"``, ``"ks"``, a ``TrackingConfig`` or a mapping of its fields)
+    as plain data, checked (None stays None)."""
+    if tracking is None:
+        return None
+    from lc_env.tracking.simulate import tracking_config
+
+    cfg = tracking_config(tracking)
+    return None if cfg is None else cfg.to_dict()  # ("none": no tracking)
+
+
+def _tracking_json(tracking: Mapping[str, Any]) -> str:
+    return json.dumps(tracking, sort_keys=True, separators=(",", ":"))
 
 
 MAX_ROWS = 10_000_000
@@ -306,8 +350,11 @@ def make_dataset(
     lane_width: float = DEFAULT_LANE_WIDTH,
     marginals: BetaMarginals | None = None,
     family: str = "cubic",
+    tracking: object = None,
+    workers: int = 1,
 ) -> Dataset:
-    """Build one of the three datasets, labelled with the closed-form oracle.
+    """Build one of the three datasets, labelled with the closed-form oracle (or, with
+    ``tracking``, the tracked optimum).
 
     Args:
         profile: ``"baseline"``, ``"comfort"`` or ``"mobility"``.
@@ -319,8 +366,14 @@ def make_dataset(
         family: label with the optimum of this trajectory family (``"cubic"``, the paper's, or
             ``"quintic"``, whose S_x* is √((10/√3)/6) ≈ 0.981 times the cubic's where the limit
             binds inside the range).
+        tracking: None (the planned curve's optimum), or how the lane change is driven
+            (``"st"``, ``"ks"``, a ``TrackingConfig`` or a mapping of its fields): label with
+            the driven lane change's optimum (module docstring).
+        workers: processes labelling by the tracked optimum (:func:`planner.labels.
+            tracked_labels`; any number gives the same labels).
     """
     require_choice("profile", profile, PROFILES)
+    tracking = tracking_dict(tracking)
     require_choice("family", family, tuple(FAMILIES))
     if n is not None:
         n = require_int("n", n, minimum=1, maximum=MAX_ROWS)
@@ -338,27 +391,65 @@ def make_dataset(
     else:
         m = marginals if marginals is not None else SAMPLING_MARGINALS[profile]
         X = lhs_scenarios(m, DEFAULT_SIZES[profile] if n is None else n, seed)
-    y, feasible = optimal_sx_with_feasibility(
-        X[:, 0], X[:, 1], X[:, 2], a_lim, lane_width, family=family
-    )
-    return Dataset(profile, a_lim, float(lane_width), X, y, feasible, family)
+    if tracking is None:
+        y, feasible = optimal_sx_with_feasibility(
+            X[:, 0], X[:, 1], X[:, 2], a_lim, lane_width, family=family
+        )
+    else:
+        from planner.labels import tracked_labels
+
+        y, feasible = tracked_labels(X, a_lim, float(lane_width), family=family,
+                                     tracking=tracking, workers=workers)  # fmt: skip
+    return Dataset(profile, a_lim, float(lane_width), X, y, feasible, family, tracking)
 
 
-def splits_from_source(source: Mapping[str, Any]) -> tuple[Dataset, Dataset, Dataset]:
+def splits_from_source(
+    source: Mapping[str, Any], workers: int = 1
+) -> tuple[Dataset, Dataset, Dataset]:
     """Train / validation / test splits of the dataset a source record describes.
 
     ``source`` is what a trained planner records of its data (``profile``, ``n``, ``seed``,
-    ``split_seed``, ``lane_width``; see :meth:`planner.training.DataSpec.source`), so the exact
-    splits can be regenerated from an artifact's metadata alone.
+    ``split_seed``, ``lane_width``, and ``family`` and ``tracking`` where not the defaults; see
+    :meth:`planner.training.DataSpec.source`), so the exact splits can be regenerated from an
+    artifact's metadata alone. A dataset labelled by the tracked optimum takes a minute or two
+    to label: it is made once per process (``workers`` processes label it, as
+    :func:`make_dataset`'s).
     """
+    if source.get("tracking") is None:
+        return _splits(_source_key(source), 1)
+    return _tracked_splits(_source_key(source), workers)
+
+
+def _source_key(source: Mapping[str, Any]) -> str:
+    return json.dumps(dict(source), sort_keys=True)
+
+
+def _splits(key: str, workers: int) -> tuple[Dataset, Dataset, Dataset]:
+    source = json.loads(key)
     ds = make_dataset(
         source["profile"],
         n=source.get("n"),
         seed=int(source.get("seed", 0)),
         lane_width=float(source.get("lane_width", DEFAULT_LANE_WIDTH)),
         family=source.get("family", "cubic"),
+        tracking=source.get("tracking"),
+        workers=workers,
     )
     return ds.split(int(source.get("split_seed", 0)))
+
+
+_TRACKED_SPLITS: dict[str, tuple[Dataset, Dataset, Dataset]] = {}
+"""Tracked datasets made in this process, by source (the first ones dropped beyond 8): their
+arrays are read-only, so handing out the same ones is safe."""
+
+
+def _tracked_splits(key: str, workers: int) -> tuple[Dataset, Dataset, Dataset]:
+    # Keyed on the data alone: the number of workers changes no label.
+    if key not in _TRACKED_SPLITS:
+        if len(_TRACKED_SPLITS) >= 8:
+            _TRACKED_SPLITS.pop(next(iter(_TRACKED_SPLITS)))
+        _TRACKED_SPLITS[key] = _splits(key, workers)
+    return _TRACKED_SPLITS[key]
 
 
 def write_datasets(datasets: Mapping[str, Dataset], out_dir: str | os.PathLike[str]) -> list[Path]:

@@ -36,13 +36,14 @@ from planner.agents.config import (
 from planner.agents.config import MAX_LAYER_WIDTH as AGENT_MAX_WIDTH
 from planner.datasets import MAX_ROWS
 from planner.evaluation.config import (
-    MAX_ACTUATOR_LAG,
     MAX_EPISODES,
     MAX_SHARD_EPISODES,
     MAX_WORKERS,
 )
 from planner.evaluation.scenarios import MAX_SCENARIOS
+from planner.labels import MAX_LABEL_WORKERS
 from planner.perf.harness import MAX_REPEAT
+from planner.tracking import MAX_ACTUATOR_LAG
 from planner.training.config import MAX_EPOCHS, MAX_LAYER_WIDTH, MAX_PHYSICS_DEGREE, MAX_THREADS
 from planner.training.limits import (
     GATE_C_RANGE,
@@ -263,10 +264,12 @@ FLAG_RANGES: tuple[FlagRange, ...] = (
     # --- the study, rendering, the harness ---
     FlagRange(("benchmark",), ("--workers", "--worker-threads"), 1, MAX_WORKERS, "",
               _THREADS_WHY, "planner.evaluation.config.MAX_WORKERS"),
-    FlagRange(("benchmark",), ("--actuator-lag",), 0.0, MAX_ACTUATOR_LAG, "s",
+    FlagRange(("benchmark", "datasets", "train"), ("--actuator-lag",), 0.0, MAX_ACTUATOR_LAG, "s",
               "a first-order steering lag of a second is far slower than any power steering; "
               "the tracking controller refuses more (only with --tracking ks or st)",
-              "planner.evaluation.config.MAX_ACTUATOR_LAG"),
+              "planner.tracking.MAX_ACTUATOR_LAG"),
+    FlagRange(("datasets", "train"), ("--workers",), 1, MAX_LABEL_WORKERS, "",
+              _THREADS_WHY, "planner.labels.MAX_LABEL_WORKERS"),
     FlagRange(("render",), ("--fps",), 1.0, 100.0, "frames/s",
               "what a GIF viewer shows (GIF delays are in hundredths of a second)"),
     FlagRange(("perf",), ("--repeat",), 1, MAX_REPEAT, "runs",

@@ -9,31 +9,28 @@
 - :func:`sigterm_as_exit`: while the driver waits for workers, SIGTERM raises ``SystemExit``
   (status 143) instead of ending the process at once, so the executors' cleanup stops the
   workers and the output is left as it was.
+
+Connecting to Ray is :mod:`planner.ray_cluster`'s (the base install, which labels datasets in
+worker processes, never imports Ray).
 """
 
 from __future__ import annotations
 
 import contextlib
-import importlib.util
-import logging
 import os
 import signal
 import sys
 import threading
 from collections.abc import Iterator
 from types import FrameType
-from typing import Any, NoReturn
+from typing import NoReturn
 
 __all__ = [
-    "RAY_INSTALL_HINT",
     "limit_threads",
     "threads_limited",
     "worker_init",
     "sigterm_as_exit",
-    "start_ray",
 ]
-
-RAY_INSTALL_HINT = "--ray needs Ray: pip install -e '.[ray]' (or pip install ray)"
 
 _THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -122,42 +119,3 @@ def sigterm_as_exit() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
-
-
-def start_ray(address: str, cpus: int) -> bool:
-    """Connect to Ray, or start it, for ``--ray ADDRESS`` (an empty address: the cluster in
-    ``RAY_ADDRESS``, else always a new local instance of ``cpus`` CPUs with this process's
-    import path; never a cluster that merely runs on this machine, which Ray's own
-    ``address=None`` would join). True if this call started Ray (the caller then shuts it down).
-    ``ValueError`` with one line when Ray is missing or the cluster cannot be used."""
-    try:
-        import ray
-    except ImportError:
-        raise ValueError(RAY_INSTALL_HINT) from None
-    if ray.is_initialized():
-        return False
-    kwargs: dict[str, Any] = {
-        "include_dashboard": False,
-        "log_to_driver": False,
-        "logging_level": logging.ERROR,
-    }
-    if address:
-        kwargs["address"] = address
-    elif not os.environ.get("RAY_ADDRESS"):
-        # "local": a new instance even when a `ray start` cluster runs on this machine (which
-        # address=None would join), with this process's import path, so a module:attribute
-        # policy imports in the tasks as in worker processes. (On a cluster, ship your code
-        # with Ray's runtime_env or install it on the nodes.)
-        path = os.pathsep.join(p for p in sys.path if p and os.path.isdir(p))
-        kwargs |= {"address": "local", "num_cpus": cpus,
-                   "runtime_env": {"env_vars": {"PYTHONPATH": path}}}  # fmt: skip
-    target = address or os.environ.get("RAY_ADDRESS", "")
-    # A ray:// address goes through Ray Client, which needs grpc (the ray[client] extra): asked
-    # up front, so the refusal does not depend on the wording of Ray's own error.
-    if target.startswith("ray://") and importlib.util.find_spec("grpc") is None:
-        raise ValueError(f"--ray {target}: Ray Client needs pip install 'ray[client]'")
-    try:
-        ray.init(**kwargs)
-    except (ConnectionError, RuntimeError, ValueError) as exc:
-        raise ValueError(f"--ray: cannot use the Ray cluster at {address!r} ({exc})") from None
-    return True

@@ -26,6 +26,10 @@ BACKGROUND = {
     "test_study_scaling": ("study_scaling", ["--highway-episodes", "2", "--synthetic-episodes",
                                              "20", "--no-ray", "--no-parquet", "--policies",
                                              "oracle-comfort", "benchmark-1"]),
+    "test_driven_optimum": ("driven_optimum", ["--speeds", "40", "--settings", "st-lag-0.1",
+                                               "--scan-step", "2"]),
+    "test_driven_planners": ("driven_planners", ["--models", "planner/pretrained", "--episodes",
+                                                 "20", "--repeat", "1"]),
     "test_driven_study": ("driven_study", ["--episodes", "40", "--lags", "0.1", "--policies",
                                            "oracle-baseline", "benchmark-1", "always-shortest"]),
 }  # fmt: skip
@@ -96,7 +100,7 @@ def _background_result(background, test: str) -> dict:
 
 
 def test_every_script_has_a_typed_args_and_a_main():
-    assert len(SCRIPTS) == 28
+    assert len(SCRIPTS) == 30
     for name in SCRIPTS:
         module = load_script(name)
         assert callable(module.main) and hasattr(module.Args, "__dataclass_fields__"), name
@@ -491,3 +495,40 @@ def test_driven_study(_background, tmp_path):
     assert "| oracle-baseline | cubic, lag 0.1 s |" in text and "| 20–40 |" in text
     module.figure(studies, str(tmp_path / "f.png"))
     assert (tmp_path / "f.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_driven_optimum(_background):
+    module = load_script("driven_optimum")
+    r = _background_result(_background, "test_driven_optimum")["results"]
+    assert r["speeds_kmh"] == [40.0] and set(r["settings"]) == {"st-lag-0.1"}
+    rows = {(d["family"], d["profile"]): d for d in r["departure"]}
+    assert len(rows) == 6 and all(all(d["feasible"]) for d in rows.values())
+    # With a 0.1 s lag the cubic's driven optimum is longer than its closed form; the
+    # quintic's stays near its own on the baseline and comfort profiles.
+    assert rows["cubic", "baseline"]["ratio_pct"][0] > 3.0
+    assert abs(rows["quintic", "comfort"]["ratio_pct"][0]) < 1.0
+    assert all(not m["not_monotone_at_kmh"] for m in r["monotonicity"])
+    assert "| st-lag-0.1 | cubic | baseline |" in module.table(r)
+
+
+def test_driven_planners(_background):
+    # The shipped planners stand in for new ones (--models planner/pretrained): each "-driven"
+    # row must then be its twin's, and the yardstick's own row exact.
+    module = load_script("driven_planners")
+    r = _background_result(_background, "test_driven_planners")["results"]
+    assert [p["profile"] for p in r["profiles"]] == ["baseline", "comfort", "mobility"]
+    for p in r["profiles"]:
+        rows = {row["policy"]: row for row in p["rows"]}
+        assert rows["tracked optimum"]["mean_abs_sx_error"] == 0.0
+        # Driven again, the optimum exceeds its limit only where nothing in range meets it.
+        assert rows["tracked optimum"]["exceeds_rate"] <= 1.0 - p["feasible_rate"] + 1e-12
+        for name in module.PROFILE_POLICIES[p["profile"]]:
+            twin, new = rows[name], rows[name + "-driven"]
+            for key in ("exceeds_rate", "mean_abs_sx_error", "mean_driven_duration"):
+                assert twin[key] == new[key], (name, key)
+    assert [t["policy"] for t in r["targets"]["rows"]] == [
+        "benchmark-1-driven",
+        "benchmark-2-driven",
+        "benchmark-3-driven",
+    ]
+    assert "| tracked optimum |" in module.table(r)

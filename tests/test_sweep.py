@@ -149,7 +149,7 @@ def test_a_ray_client_address_without_grpc_says_which_extra_before_ray_starts(mo
     import importlib.util
 
     ray = pytest.importorskip("ray", reason="the ray extra is not installed")
-    from planner.parallel import start_ray
+    from planner.ray_cluster import start_ray
 
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec",

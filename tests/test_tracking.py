@@ -124,7 +124,7 @@ def test_bad_settings_are_refused():
     for value, needle in (
         ("mb", "tracking must be one of"),
         ({"vehicle": "tesla"}, "vehicle"),
-        ({"dt": 0.2}, "dt must be in"),
+        ({"dt": 0.2}, "dt must be a finite number >= 0.0001 and <= 0.05"),
         ({"bogus": 1}, "unknown key"),
         ({"controller": {"actuator_lag": -0.1}}, "actuator_lag"),
         (3, "tracking must be None"),
@@ -169,3 +169,68 @@ def test_the_plan_under_the_driven_jerks_filter():
         sampled_planned_jerk([20.0], float("nan"), 3.5)
     with pytest.raises(ValueError, match="sy"):
         sampled_planned_jerk([20.0], 50.0, float("inf"))
+
+
+def test_what_cannot_be_integrated_or_previewed_is_refused_by_name():
+    with pytest.raises(ValueError, match="preview must be longer than two control steps"):
+        TrackingConfig(dt=0.05, controller={"preview": 0.1})
+    with pytest.raises(ValueError, match="preview"):
+        gains("st", "bmw320i", 0.03, {"preview": 0.05})
+    with pytest.raises(ValueError, match="dt"):
+        gains("st", "bmw320i", 0.0)
+    with pytest.raises(ValueError, match="cannot be integrated stably at dt=0.01"):
+        track([0.7], [3.0], SY, "quintic")
+    with pytest.raises(ValueError, match=r"needs speed >= 4.3"):
+        track([3.0], [13.5], SY, "quintic", {"dt": 0.05})
+    with pytest.raises(ValueError, match="v_max"):
+        track([60.0], [100.0], SY)
+    with pytest.raises(ValueError, match="at most 300 s"):
+        track([20.0], [1e6], SY)
+    with pytest.raises(ValueError, match="config must name a vehicle model"):
+        track([20.0], [100.0], SY, "cubic", "none")
+    # The slowest speed the environments use, at the coarsest step accepted: integrated.
+    d = track([20 / 3.6], [30.0], SY, "quintic", {"dt": 0.05})
+    assert np.isfinite(d.peak_lateral_accel).all() and d.ok.all()
+
+
+def test_numpy_numbers_configure_as_python_ones():
+    a = TrackingConfig(dt=np.float64(0.01), settle_window=np.int64(3),
+                       controller={"actuator_lag": np.float32(0.1)})  # fmt: skip
+    assert type(a.dt) is float and a.settle_window == 3.0
+    assert a.controller.actuator_lag == pytest.approx(0.1)
+    assert tracking_config("none") is None
+
+
+def test_a_lag_shorter_than_the_step_tends_to_the_ideal_actuator():
+    v = np.array([8.0, 20.0, 30.0])
+    ideal = track(v, 4.5 * v, SY, "quintic")
+    for lag in (1e-12, 1e-3):
+        tiny = track(v, 4.5 * v, SY, "quintic", {"controller": {"actuator_lag": lag}})
+        np.testing.assert_allclose(tiny.peak_lateral_accel, ideal.peak_lateral_accel, rtol=0.01)
+        assert not tiny.steering_saturated.any()
+    # A slow actuator asked to follow a sharp plan is held at the rate limit: saturated.
+    slow = track([20.0], [25.0], SY, "cubic", {"controller": {"actuator_lag": 0.5}})
+    assert slow.steering_saturated[0]
+
+
+def test_a_lane_change_that_never_settles_has_the_whole_window_as_its_times():
+    d = track([20.0, 20.0], [1e-6, 90.0], SY)
+    assert not d.ok[0] and d.ok[1]
+    assert d.settle_time[0] == d.duration[0] == pytest.approx(1e-6 / 20.0 + 3.0)
+    assert d.settle_time[1] < d.duration[1] + 1e-12
+
+
+def test_a_run_away_integration_is_flagged_before_it_enters_a_figure(monkeypatch):
+    from lc_env.tracking import simulate
+
+    real = simulate._lateral_accel
+
+    def blowing_up(model, x, xdot, p):
+        a = real(model, x, xdot, p)
+        return np.where(np.abs(a) > 0.5, a * 1e300, a)
+
+    monkeypatch.setattr(simulate, "_lateral_accel", blowing_up)
+    d = track([20.0], [60.0], SY)
+    assert not d.ok[0]
+    assert np.isfinite([d.peak_lateral_accel[0], d.rms_lateral_accel[0], d.lateral_jerk[0]]).all()
+    assert d.peak_lateral_accel[0] <= 0.5

@@ -82,7 +82,8 @@ def test_tracking_survives_a_json_spec_and_bad_values_are_refused():
     again = gym.make(EnvSpec.from_json(env.spec.to_json()))
     assert again.unwrapped.tracking == env.unwrapped.tracking
     assert again.unwrapped.tracking.controller.actuator_lag == 0.1
-    for bad, needle in (("mb", "tracking must be one of"), ({"dt": 1.0}, "dt must be in")):
+    assert gym.make("LaneChange-v0", tracking="none").unwrapped.tracking is None  # the CLI's word
+    for bad, needle in (("mb", "tracking must be one of"), ({"dt": 1.0}, "dt must be a finite")):
         with pytest.raises(ValueError, match=needle):
             gym.make("LaneChange-v0", tracking=bad)
         with pytest.raises(ValueError, match=needle):

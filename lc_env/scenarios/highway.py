@@ -753,5 +753,7 @@ def _closed_loop_ego(
     from lc_env.tracking.simulate import tracking_config
 
     cfg = tracking_config(tracking)
+    if cfg is None:  # "none"
+        return _PlannedVehicle(scene.road, scene.start_position, speed, sx, sy, family)
     trajectory = _Trajectory.driven(speed, sx, sy, family, cfg, horizon)
     return _DrivenVehicle(scene.road, scene.start_position, trajectory)

@@ -32,13 +32,18 @@ the clamp holds to the rate limit, and the feedback absorbs the rest); K(V) is t
 gain (zero-order hold at the control step), scheduled on speed by linear interpolation over a
 grid of design speeds. With an actuator lag τ > 0 the commanded angle δ_c is a state, the
 steering follows δ̇ = (δ_c − δ)/τ, and u is δ̇_c; τ = 0 (the default) is the ideal actuator.
+The simulation steps the lag exactly with δ_c held over the step (the applied steering rate
+moves δ by 1 − e^(−dt/τ) of its distance to δ_c, within the rate limit, which then counts as
+saturated), so a lag shorter than the step tends to the ideal actuator instead of chattering.
 
 Tuning (Bryson's rule: each weight is 1 / (acceptable value)²): e_y 0.05 m, e_ψ 0.5°, the
 steering angle 0.02 rad, the steering rate 0.1 rad/s. The yaw-rate and slip deviations carry
 no weight of their own: they follow from the steering. Measured in
-``benchmarks/research/tracking_targets.py``: with these weights the quintic is driven within a
-few per cent of its planned peak |a_y| and a few millimetres of its path on the BMW 320i at
-20–120 km/h, and the steering rate stays far from its limit.
+``benchmarks/research/tracking_targets.py`` (docs/environment.md, "Driving the lane change"):
+with these weights the quintic on the baseline and comfort profiles' optimum is driven within
+5 % of its planned peak |a_y| and 0.05 m of its path on the BMW 320i at 20–120 km/h (issue
+28's targets); the mobility profile's reaches the steering-rate limit at the lowest speeds,
+where its driven peak is well above plan.
 """
 
 from __future__ import annotations
@@ -52,10 +57,12 @@ from typing import Any
 import numpy as np
 
 from lc_env.tracking.vehicles import VehicleParameters, st_dynamics, vehicle_parameters
-from lc_env.validation import as_config, require_choice
+from lc_env.validation import as_config, require_choice, require_float
 
 __all__ = [
     "MODELS",
+    "DT_RANGE",
+    "check_preview",
     "ControllerConfig",
     "Gains",
     "gains",
@@ -64,6 +71,12 @@ __all__ = [
 
 MODELS = ("ks", "st")
 """The vehicle models a lane change can be tracked on: kinematic and dynamic single-track."""
+
+DT_RANGE = (1e-4, 0.05)
+"""Control steps accepted, s: beyond 50 ms RK4 on the single-track model's fast lateral modes
+at low speed is unstable or inaccurate (the convergence test in tests/test_tracking.py; the
+lowest speed a step integrates stably is checked per lane change by
+:func:`lc_env.tracking.simulate.track`)."""
 
 _SPEED_GRID = np.arange(1.0, 60.0 + 1e-9, 0.25)
 """Design speeds of the gain schedule, m/s (the environment's lane changes are at 5.6–33.3)."""
@@ -95,18 +108,13 @@ class ControllerConfig:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{f.name} must be a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ValueError(f"{f.name} must be finite, got {value!r}")
-            low = 0.0 if f.name in ("actuator_lag", "speed_gain") else 1e-9
-            if value < low or (low > 0 and value == 0):
-                raise ValueError(f"{f.name} must be > 0, got {value!r}")
-            object.__setattr__(self, f.name, float(value))
-        if self.actuator_lag > 1.0:
-            raise ValueError(f"actuator_lag must be at most 1 s, got {self.actuator_lag!r}")
-        if not 0.05 <= self.preview <= 5.0:
-            raise ValueError(f"preview must be in [0.05, 5] s, got {self.preview!r}")
+            if f.name in ("actuator_lag", "speed_gain"):  # 0 allowed: no lag, no speed hold
+                value = require_float(f.name, value, 0.0, 1.0 if f.name == "actuator_lag" else None)
+            elif f.name == "preview":
+                value = require_float(f.name, value, 0.05, 5.0)
+            else:
+                value = require_float(f.name, value, 0.0, strict=True)
+            object.__setattr__(self, f.name, value + 0.0)  # a float, never -0.0
 
 
 def lateral_model(
@@ -122,7 +130,7 @@ def lateral_model(
         exact atan is applied by the caller).
     """
     require_choice("model", model, MODELS)
-    v = float(speed)
+    v = require_float("speed", speed, 0.0, strict=True)
     if model == "ks":
         lwb = p.a + p.b
         A = np.array([[0.0, v, 0.0], [0.0, 0.0, v / lwb], [0.0, 0.0, 0.0]])
@@ -178,10 +186,22 @@ def _discrete(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.n
 
 def preview_nodes(dt: float, horizon: float) -> np.ndarray:
     """The times ahead (s) at which the feedforward reads the path's curvature: every step for
-    the first three, then a grid that widens where the preview gains have decayed."""
+    the first three, then a grid that widens where the preview gains have decayed, strictly
+    increasing (``horizon`` > 2 ``dt``: :func:`check_preview`)."""
+    check_preview(dt, horizon)
     coarse = np.array([0.03, 0.06, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0, 1.5, 2.0])
     nodes = np.concatenate([[0.0, dt, 2 * dt], coarse[(coarse > 2 * dt) & (coarse < horizon)]])
     return np.append(nodes, horizon)
+
+
+def check_preview(dt: float, horizon: float) -> None:
+    """``ValueError`` unless the preview horizon (s) is longer than two control steps ``dt``
+    (s): the feedforward reads the curvature now, one and two steps ahead, and at the horizon."""
+    if not horizon > 2.0 * dt:
+        raise ValueError(
+            f"preview must be longer than two control steps: preview={horizon!r} s with "
+            f"dt={dt!r} s; lengthen preview or shorten dt"
+        )
 
 
 @dataclass(frozen=True)
@@ -243,10 +263,14 @@ def gains(
     dt: float,
     config: ControllerConfig | Mapping[str, Any] | None = None,
 ) -> Gains:
-    """The discrete LQR gain schedule of ``model`` on ``vehicle`` at control step ``dt`` (s)."""
+    """The discrete LQR gain schedule of ``model`` on ``vehicle`` at control step ``dt`` (s,
+    within :data:`DT_RANGE`)."""
+    require_choice("model", model, MODELS)
     cfg = as_config("controller", config, ControllerConfig)
     p = vehicle_parameters(vehicle)
-    return _gains(model, p, float(dt), cfg)
+    step = require_float("dt", dt, *DT_RANGE)
+    check_preview(step, cfg.preview)
+    return _gains(model, p, step, cfg)
 
 
 @functools.lru_cache(maxsize=64)

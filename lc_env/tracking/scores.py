@@ -100,8 +100,12 @@ def sampled_planned_jerk(
     """
     fam = _family(family)
     v = np.asarray(as_float_array("speed", speed), dtype=np.float64).reshape(-1)
-    sx_a = np.broadcast_to(np.asarray(as_float_array("sx", sx), dtype=np.float64), v.shape)
-    sy_a = np.broadcast_to(np.asarray(as_float_array("sy", sy), dtype=np.float64), v.shape)
+    sx_a, sy_a = (np.asarray(as_float_array(n, x), dtype=np.float64) for n, x in (("sx", sx),
+                                                                                ("sy", sy)))  # fmt: skip
+    if not {sx_a.size, sy_a.size} <= {1, v.size}:
+        raise ValueError(f"sx and sy must have speed's {v.size} values or one, got "
+                         f"{sx_a.size} and {sy_a.size}")  # fmt: skip
+    sx_a, sy_a = (np.broadcast_to(x.reshape(-1), v.shape) for x in (sx_a, sy_a))
     for name, arr in (("speed", v), ("sx", sx_a)):
         if not (np.isfinite(arr).all() and (arr > 0).all()):
             raise ValueError(f"{name} must be finite and > 0, got {arr!r}")

@@ -22,13 +22,19 @@ The figures, per lane change (:class:`Driven`):
   about ``dt`` than about the vehicle), m/s³;
 - ``settle_time``: from the start until the reference point is within 0.1 m and 0.5° of the
   target lane's centre line for good, s; ``duration``: max(T, settle_time), the driven duration
-  (for a lane change that is not ``ok``, the whole simulated window: it had not ended);
+  (for a lane change that is not ``ok``, both are the whole simulated window: it had not
+  ended);
 - ``max_lateral_tracking_error`` (m), ``max_steering_angle`` (rad), ``max_steering_rate``
   (rad/s, as applied), ``steering_saturated`` (the controller asked for more than the vehicle's
   steering angle or rate limit);
 - ``ok``: settled inside the window and never diverged (lateral error above
-  ``lateral_bound``, or a non-finite state). A diverged lane change is frozen where it diverged
-  and flagged; its figures are those up to there, never NaN.
+  ``lateral_bound``, a lateral acceleration above :data:`RUNAWAY_ACCEL`, or a non-finite
+  state). A diverged lane change is frozen where it diverged and flagged; its figures are those
+  up to there, never NaN or infinite.
+
+Refused with a ``ValueError``: a speed the step cannot integrate stably on the single-track
+model (:func:`stable_speed`: 0.86 m/s at 10 ms for the BMW 320i), a speed above the vehicle's
+``v_max``, and a planned duration above :data:`MAX_DURATION`.
 - ``physical``: the driven peak is at most 0.8 g. The models' tyres are linear with no
   friction limit, so anything above that is not what a car would do.
 """
@@ -46,8 +52,10 @@ from lc_env.constants import G
 from lc_env.families import Family
 from lc_env.families import family as _family
 from lc_env.tracking.controller import (
+    DT_RANGE,
     MODELS,
     ControllerConfig,
+    check_preview,
     controller_config,
     gains,
 )
@@ -58,7 +66,7 @@ from lc_env.tracking.vehicles import (
     st_dynamics,
     vehicle_parameters,
 )
-from lc_env.validation import as_float_array, config_to_dict, require_choice
+from lc_env.validation import as_float_array, config_to_dict, require_choice, require_float
 
 __all__ = [
     "TrackingConfig",
@@ -70,6 +78,9 @@ __all__ = [
     "SETTLE_HEADING",
     "PHYSICAL_LIMIT",
     "JERK_SAMPLE",
+    "RUNAWAY_ACCEL",
+    "MAX_DURATION",
+    "stable_speed",
 ]
 
 SETTLE_LATERAL = 0.1
@@ -81,11 +92,17 @@ PHYSICAL_LIMIT = 0.8 * G
 SETTLED_FOR = 1.0
 """A lane change is over (frozen, its figures final) once it has been settled this long, s."""
 JERK_SAMPLE = 0.1
-"""The jerk is the difference quotient of a_y sampled every this many seconds."""
+"""The jerk is the difference quotient of a_y sampled every this many seconds (every
+round(JERK_SAMPLE / dt) steps: exactly 0.1 s where dt divides it, as the default 10 ms does)."""
+RUNAWAY_ACCEL = 100.0 * G
+"""A lateral acceleration above this (m/s²) is no car and no extrapolation of linear tyres: the
+integration has run away, and the lane change is flagged diverged before it enters a figure."""
+MAX_DURATION = 300.0
+"""Longest planned duration S_x / V_s a lane change may have, s."""
+_STABLE_RK4 = 2.5
+"""|λ| dt below which classic RK4 is stable on a real negative eigenvalue λ (its bound is
+2.785), with a margin."""
 _CHUNK = 4096
-_DT_RANGE = (1e-4, 0.05)
-"""Control steps accepted, s: beyond 50 ms RK4 on the single-track model's fast lateral modes
-at low speed is unstable or inaccurate (the convergence test in tests/test_tracking.py)."""
 
 
 @dataclass(frozen=True)
@@ -115,16 +132,12 @@ class TrackingConfig:
         object.__setattr__(self, "vehicle", vehicle_parameters(self.vehicle))
         object.__setattr__(self, "controller", controller_config(self.controller))
         for name, lo, hi in (
-            ("dt", *_DT_RANGE),
+            ("dt", *DT_RANGE),
             ("settle_window", 0.5, 60.0),
             ("lateral_bound", 0.1, 100.0),
         ):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{name} must be a number, got {value!r}")
-            if not lo <= value <= hi:
-                raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {value!r}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, require_float(name, getattr(self, name), lo, hi))
+        check_preview(self.dt, self.controller.preview)
 
     @property
     def name(self) -> str:
@@ -146,9 +159,10 @@ class TrackingConfig:
 
 
 def tracking_config(value: object) -> TrackingConfig | None:
-    """``value`` as the environments take it: None (no tracking), ``"ks"`` or ``"st"`` (the
-    default settings on that model), a :class:`TrackingConfig`, or a mapping of its fields."""
-    if value is None:
+    """``value`` as the environments take it: None or ``"none"`` (no tracking: the CLI's
+    spelling too), ``"ks"`` or ``"st"`` (the default settings on that model), a
+    :class:`TrackingConfig`, or a mapping of its fields."""
+    if value is None or value == "none":
         return None
     if isinstance(value, TrackingConfig):
         return value
@@ -165,7 +179,8 @@ def tracking_config(value: object) -> TrackingConfig | None:
             )
         return TrackingConfig(**value)
     raise ValueError(
-        f"tracking must be None, 'ks', 'st', a TrackingConfig or a mapping of its fields, "
+        f"tracking must be None, 'none', 'ks', 'st', a TrackingConfig or a mapping of its "
+        "fields, "
         f"got {value!r}"
     )
 
@@ -252,6 +267,16 @@ class _Path:
         return xp
 
 
+def stable_speed(vehicle: Any, dt: float) -> float:
+    """The lowest speed (m/s) at which RK4 at step ``dt`` (s) integrates the single-track
+    model of ``vehicle`` stably: its yaw and slip modes have real eigenvalues that grow as
+    1 / V (about −216 / V 1/s for the BMW 320i), so it is V with |λ(V)| dt = 2.5."""
+    from lc_env.tracking.controller import lateral_model
+
+    A, _, _ = lateral_model("st", vehicle_parameters(vehicle), 1.0)
+    return float(np.abs(np.linalg.eigvals(A[2:4, 2:4])).max()) * dt / _STABLE_RK4
+
+
 def _lateral_accel(model: str, x: np.ndarray, xdot: np.ndarray, p: Any) -> np.ndarray:
     """The lateral acceleration of the tracked point, m/s² (module docstring): the CoG's for
     ST; for KS the rear axle's, v ψ̇ (its CoG's adds b ψ̈, in which the kinematic model turns
@@ -306,7 +331,8 @@ def track(
     """Drive N planned lane changes (module docstring).
 
     Args:
-        speed: V_s, m/s, (N,) (> 0.5).
+        speed: V_s, m/s, (N,) (> 0.5, at least :func:`stable_speed` on the single-track
+            model, at most the vehicle's ``v_max``).
         sx: S_x, m, (N,) or one value (> 0).
         sy: S_y, m, (N,) or one value (signed: positive is a change to the left).
         family: ``"cubic"`` or ``"quintic"``.
@@ -318,7 +344,9 @@ def track(
         :class:`Driven` (and :class:`Trace` with ``trace``).
     """
     cfg = tracking_config("st" if config is None else config)
-    assert cfg is not None
+    if cfg is None:
+        raise ValueError("config must name a vehicle model to drive on ('st', 'ks', a "
+                         f"TrackingConfig or a mapping), got {config!r}")  # fmt: skip
     fam = _family(family)
     v = _checked("speed", speed)
     n = v.size
@@ -327,8 +355,24 @@ def track(
         raise ValueError(f"speed, sx and sy must have one shape, got {n}, {sx_a.size}, {sy_a.size}")
     if (v <= 0.5).any():
         raise ValueError(f"speed must be > 0.5 m/s, got {float(v.min())!r}")
+    if (v > cfg.vehicle.v_max).any():
+        raise ValueError(f"speed must be at most the vehicle's v_max, {cfg.vehicle.v_max:g} m/s, "
+                         f"got {float(v.max())!r}")  # fmt: skip
+    if cfg.model == "st":
+        slowest = stable_speed(cfg.vehicle, cfg.dt)
+        if (v < slowest).any():
+            raise ValueError(
+                f"speed {float(v.min())!r} m/s cannot be integrated stably at dt={cfg.dt!r} s: "
+                f"RK4 on the single-track model's yaw and slip modes needs speed >= "
+                f"{slowest:.3g} m/s at this step (or dt <= {cfg.dt * float(v.min()) / slowest:.3g}"
+                " s at this speed)"
+            )
     if (sx_a <= 0).any():
         raise ValueError(f"sx must be > 0, got {float(sx_a.min())!r}")
+    if (sx_a / v > MAX_DURATION).any():
+        i = int(np.argmax(sx_a / v))
+        raise ValueError(f"sx / speed must be at most {MAX_DURATION:g} s, got sx="
+                         f"{float(sx_a[i])!r} m at speed={float(v[i])!r} m/s")  # fmt: skip
     if trace and n > _CHUNK:
         raise ValueError(f"trace: at most {_CHUNK} lane changes, got {n}")
     order = np.argsort(sx_a / v, kind="stable")
@@ -336,7 +380,8 @@ def track(
     last_trace = None
     for start in range(0, n, _CHUNK):
         idx = order[start : start + _CHUNK]
-        out, tr = _run(cfg, fam, v[idx], sx_a[idx], sy_a[idx], trace)
+        with np.errstate(over="ignore", invalid="ignore"):  # a run-away one is flagged instead
+            out, tr = _run(cfg, fam, v[idx], sx_a[idx], sy_a[idx], trace)
         parts.append((idx, out))
         last_trace = tr
     result = {}
@@ -361,6 +406,9 @@ class _Law:
         p = cfg.vehicle
         self.model, self.dt = cfg.model, cfg.dt
         self.lag = cfg.controller.actuator_lag
+        # The lag's exact step: with the command held over a step, δ moves this fraction of the
+        # way to it (explicit Euler, dt/τ, would overshoot and chatter for τ < dt / 2).
+        self.lag_step = -math.expm1(-self.dt / self.lag) if self.lag > 0 else 1.0
         sched = gains(cfg.model, p, cfg.dt, cfg.controller)
         self.K, self.g, self.C = sched.at(speed)
         self.nodes = sched.nodes
@@ -397,7 +445,10 @@ class _Law:
             target = delta_c + rate * dt
             sat = (u_cmd != rate) | (target > s_max) | (target < s_min)
             delta_c = np.clip(target, s_min, s_max)
-            return np.clip((delta_c - delta) / lag, r_min, r_max), delta_c, sat
+            # The steering rate that ends the step where the lag takes δ, within its limit.
+            follow = (delta_c - delta) * (self.lag_step / dt)
+            applied = np.clip(follow, r_min, r_max)
+            return applied, delta_c, sat | (applied != follow)
         target = delta + rate * dt
         step_to = np.clip(target, s_min, s_max)
         return (step_to - delta) / dt, step_to, (u_cmd != rate) | (step_to != target)
@@ -453,7 +504,9 @@ class _Figures:
             "rms_lateral_accel": np.sqrt(sq / duration),
             "lateral_jerk": self.jerk,
             "duration": duration,
-            "settle_time": self.last_out,
+            # Not settled (or diverged): the whole window, as the duration, never the moment
+            # it went wrong.
+            "settle_time": np.where(ok, self.last_out, t_end),
             "max_lateral_tracking_error": self.max_err,
             "max_steering_angle": self.max_delta,
             "max_steering_rate": self.max_rate,
@@ -524,6 +577,9 @@ def _run(
         k3 = f(x + 0.5 * dt * k2, u, p)
         k4 = f(x + dt * k3, u, p)
         x_new = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        runaway = live & ~(np.abs(a_y) <= RUNAWAY_ACCEL)  # (NaN included)
+        diverged |= runaway
+        live &= ~runaway
         figures.update(k, live, a_y, e_y, x, rate, sat)
         if want_trace:
             for key, val in zip(_TRACE_KEYS, (x[:, 0], x[:, 1], x[:, 4], x[:, 2], a_y, e_y)):

@@ -35,13 +35,8 @@ from typing import Any
 from lc_env.profiles import PROFILES
 from planner.agents.config import Args, SweepArgs
 from planner.io import atomic_directory, claimed_output, dumps
-from planner.parallel import (
-    RAY_INSTALL_HINT,
-    sigterm_as_exit,
-    start_ray,
-    threads_limited,
-    worker_init,
-)
+from planner.parallel import sigterm_as_exit, threads_limited, worker_init
+from planner.ray_cluster import RAY_INSTALL_HINT, start_ray
 
 __all__ = ["SweepResult", "comparison_table", "run_sweep", "sweep_table"]
 

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import time
 from dataclasses import dataclass
 
 from lc_env.families import FAMILIES
 from lc_env.profiles import PROFILES
-from lc_env.validation import require_choice
+from lc_env.validation import require_choice, require_int
 from planner.arguments import add_arguments, arg, from_namespace
+from planner.labels import MAX_LABEL_WORKERS
+from planner.tracking import TRACKING_MODELS, checked_lag, tracking_settings
 
 
 @dataclass(frozen=True)
@@ -24,6 +27,9 @@ class Args:
             grid is always whole).
         seed: seed of the LHS draws.
         family: trajectory family whose optimum labels the rows.
+        tracking, actuator_lag: label with the driven lane change's optimum on this vehicle
+            model (``"none"``: the planned curve's), with this steering lag (s).
+        workers: processes labelling with ``tracking``.
     """
 
     out: str | None = arg(None, "directory for <profile>.csv files")
@@ -36,6 +42,15 @@ class Args:
         "label with this trajectory family's optimum (default: %(default)s, the paper's)",
         choices=tuple(FAMILIES),
     )
+    tracking: str = arg(
+        "none",
+        "label with the optimum of the driven lane change on this vehicle model (kinematic "
+        "or dynamic single-track, BMW 320i, the default controller) instead of the planned "
+        "curve's closed form",
+        choices=TRACKING_MODELS,
+    )
+    actuator_lag: float = arg(0.0, "first-order steering lag of the tracked vehicle, s")
+    workers: int = arg(1, "processes labelling with --tracking (same labels for any)")
 
     def __post_init__(self) -> None:
         if self.out is None and self.plot is None:
@@ -46,6 +61,8 @@ class Args:
         for profile in self.profiles:
             require_choice("--profiles", profile, PROFILES)
         require_choice("--family", self.family, tuple(FAMILIES))
+        object.__setattr__(self, "actuator_lag", checked_lag(self.tracking, self.actuator_lag))
+        require_int("--workers", self.workers, minimum=1, maximum=MAX_LABEL_WORKERS)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -72,14 +89,15 @@ def run(ns: argparse.Namespace) -> int:
         claim_output("--out", args.out, "dir", "datasets")
     if args.plot is not None:
         claim_output("--plot", args.plot, "file")
-    sets = {
-        p: make_dataset(
-            p, n=None if p == "baseline" else args.n, seed=args.seed, family=args.family
-        )
-        for p in args.profiles
-    }
-    for name, ds in sets.items():
-        print(f"{name:<9} {len(ds):>6} rows, feasible {ds.feasible.mean():6.1%}")
+    tracking = tracking_settings(args.tracking, args.actuator_lag)
+    sets = {}
+    for p in args.profiles:
+        start = time.perf_counter()
+        sets[p] = ds = make_dataset(p, n=None if p == "baseline" else args.n, seed=args.seed,
+                                    family=args.family, tracking=tracking,
+                                    workers=args.workers)  # fmt: skip
+        took = f", labelled in {time.perf_counter() - start:.1f} s" if tracking else ""
+        print(f"{p:<9} {len(ds):>6} rows, feasible {ds.feasible.mean():6.1%}{took}")
     if args.out is not None:
         paths = write_datasets(sets, args.out)
         print(f"datasets -> {', '.join(map(str, paths))}")

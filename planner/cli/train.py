@@ -19,6 +19,8 @@ from lc_env.validation import require_choice, require_int
 from planner.arguments import add_arguments, arg, from_namespace
 from planner.catalog import SHIPPED_PLANNERS as MODEL_NAMES
 from planner.datasets import DEFAULT_SIZES
+from planner.labels import MAX_LABEL_WORKERS
+from planner.tracking import TRACKING_MODELS, checked_lag, tracking_settings
 from planner.training.config import DataSpec, TrainConfig
 
 DEFAULT_OUT = "models"
@@ -44,6 +46,9 @@ class Args:
         label_rows: validation rows whose error-winner labels train the gate.
         stage1: a benchmark-1 directory to reuse as stage 1 (None: train it).
         family: trajectory family whose optimum labels the data.
+        tracking, actuator_lag: label with the driven lane change's optimum on this vehicle
+            model (``"none"``: the planned curve's), with this steering lag (s).
+        workers: processes labelling the data with ``tracking``.
         threads: torch threads.
         progress: show progress bars.
         check: train twice at a tiny size and compare the weights; writes nothing.
@@ -92,6 +97,15 @@ class Args:
         "paper's); the planner then plans that family's S_x*",
         choices=tuple(FAMILIES),
     )
+    tracking: str = arg(
+        "none",
+        "label the data with the optimum of the driven lane change on this vehicle model "
+        "(kinematic or dynamic single-track, BMW 320i, the default controller) instead of the "
+        "planned curve's closed form; the planner then plans for the driven lane change",
+        choices=TRACKING_MODELS,
+    )
+    actuator_lag: float = arg(0.0, "first-order steering lag of the tracked vehicle, s")
+    workers: int = arg(1, "processes labelling the data with --tracking (same labels for any)")
     huber_delta: float | None = arg(None, f"Huber delta (default: {TrainConfig.huber_delta})")
     threads: int = arg(1, "torch threads")
     progress: bool = arg(True, "show progress bars")
@@ -112,6 +126,8 @@ class Args:
         require_int("--seed", self.seed, minimum=0)  # as DataSpec checks --data-seed
         require_choice("--label-rows", self.label_rows, LABEL_ROWS)
         require_choice("--family", self.family, tuple(FAMILIES))
+        object.__setattr__(self, "actuator_lag", checked_lag(self.tracking, self.actuator_lag))
+        require_int("--workers", self.workers, minimum=1, maximum=MAX_LABEL_WORKERS)
 
     def train_config(self) -> TrainConfig:
         """The network and optimiser settings (TrainConfig's own where a flag is None)."""
@@ -132,6 +148,8 @@ class Args:
             data_seed=self.data_seed,
             split_seed=self.split_seed,
             family=self.family,
+            tracking=tracking_settings(self.tracking, self.actuator_lag),
+            label_workers=self.workers,
         )
 
 
@@ -244,6 +262,8 @@ def _reproduce_command(args: Args, name: str) -> str:
         parts += ["--label-rows", args.label_rows]
     if args.family != "cubic":
         parts += ["--family", args.family]
+    if args.tracking != "none":
+        parts += ["--tracking", args.tracking, "--actuator-lag", repr(args.actuator_lag)]
     for flag in ("max_epochs", "patience", "huber_delta", "n_comfort", "n_mobility", "n_baseline"):
         v = getattr(args, flag)
         if v is not None:

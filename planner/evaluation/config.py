@@ -15,6 +15,7 @@ from lc_env.profiles import PROFILES
 from lc_env.validation import require_choice, require_float, require_int
 from planner.arguments import arg
 from planner.catalog import SHIPPED, shipped_names
+from planner.tracking import TRACKING_MODELS, checked_lag, tracking_settings
 
 __all__ = [
     "ORACLES",
@@ -86,10 +87,6 @@ SHARD_EPISODES = MappingProxyType({"synthetic": 20_000, "highway": 100})
 (20,000 episodes take well under a second), highway shards one environment reset and one
 evaluation per episode and policy (100 take about a second)."""
 
-TRACKING_MODELS = ("none", "ks", "st")
-"""``tracking``'s values: no tracking (the planned curve is scored), or the vehicle model the
-lane changes are driven on (:mod:`lc_env.tracking`)."""
-
 TRACKED_SHARD_EPISODES = 2_500
 """Default episodes per synthetic shard with ``tracking``. Driving dominates such a shard: the
 distinct lane changes of all its policies are integrated together, sorted by duration in chunks
@@ -97,10 +94,6 @@ of 4,096 that each run until their longest has settled, so more episodes per sha
 chunks tighter (measured with the 15 default policies: 11.4 s of a core per 1,000 episodes in
 shards of 1,000, 9.1 s in shards of 2,500, 8.4 s in shards of 5,000), while a 10,000-episode
 study still makes 4 shards that 2 or 4 workers share evenly."""
-
-MAX_ACTUATOR_LAG = 1.0
-"""Longest steering lag (s) the tracking controller takes
-(:class:`lc_env.tracking.controller.ControllerConfig`)."""
 
 
 @dataclass(frozen=True)
@@ -238,31 +231,14 @@ class StudyArgs:
         if self.shard_episodes is not None:
             require_int("shard_episodes", self.shard_episodes, minimum=1,
                         maximum=MAX_SHARD_EPISODES)  # fmt: skip
-        require_choice("tracking", self.tracking, TRACKING_MODELS)
-        lag = require_float("actuator_lag", self.actuator_lag, 0.0, MAX_ACTUATOR_LAG) + 0.0
-        object.__setattr__(self, "actuator_lag", lag)  # a float, never -0.0
-        if self.tracking == "none" and self.actuator_lag != 0:
-            raise ValueError(
-                f"--actuator-lag {self.actuator_lag:g} needs --tracking ks or st "
-                "(the lag is the tracked vehicle's; --tracking is none)"
-            )
+        # A float, never -0.0, and 0 unless a vehicle is tracked.
+        object.__setattr__(self, "actuator_lag", checked_lag(self.tracking, self.actuator_lag))
 
     @property
     def tracking_config(self) -> dict[str, Any] | None:
-        """The tracking settings as plain data (``lc_env.tracking.simulate.tracking_config``
-        takes them back), None without tracking: the model, the BMW 320i by name, and the
-        default controller with ``actuator_lag``."""
-        if self.tracking == "none":
-            return None
-        from lc_env.tracking.simulate import tracking_config
-        from lc_env.validation import config_to_dict
-
-        cfg = tracking_config({"model": self.tracking,
-                               "controller": {"actuator_lag": self.actuator_lag}})  # fmt: skip
-        assert cfg is not None
-        out = config_to_dict(cfg)
-        out["vehicle"] = cfg.vehicle.name  # the named set (bmw320i), not its 19 numbers
-        return out
+        """The tracking settings as plain data (:func:`planner.tracking.tracking_settings`),
+        None without tracking."""
+        return tracking_settings(self.tracking, self.actuator_lag)
 
     @property
     def shard_size(self) -> int:

@@ -30,14 +30,8 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 
 from planner.evaluation.shards import ShardJob, ShardOutput, run_shard
-from planner.parallel import (
-    RAY_INSTALL_HINT,
-    limit_threads,
-    sigterm_as_exit,
-    start_ray,
-    threads_limited,
-    worker_init,
-)
+from planner.parallel import limit_threads, sigterm_as_exit, threads_limited, worker_init
+from planner.ray_cluster import RAY_INSTALL_HINT, start_ray
 
 __all__ = ["ShardError", "serial", "processes", "ray_tasks", "RAY_INSTALL_HINT"]
 

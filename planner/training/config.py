@@ -9,8 +9,9 @@ from typing import Any
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.families import FAMILIES
 from lc_env.validation import require_choice, require_float, require_int
-from planner.datasets import MAX_ROWS, Dataset, splits_from_source
+from planner.datasets import MAX_ROWS, Dataset, splits_from_source, tracking_dict
 from planner.inference.heads import P_HEAD_KINDS
+from planner.labels import MAX_LABEL_WORKERS
 from planner.training.limits import HUBER_DELTA_RANGE
 
 __all__ = ["TrainConfig", "DataSpec"]
@@ -163,6 +164,11 @@ class DataSpec:
         lane_width: S_y, m.
         family: the trajectory family whose optimum labels every dataset (``"cubic"``, the
             paper's, or ``"quintic"``); a planner trained on it plans that family's S_x*.
+        tracking: None (labels: the planned curve's optimum), or the tracking settings whose
+            driven optimum labels every dataset (:func:`planner.datasets.make_dataset`): a
+            planner trained on it plans for the driven lane change.
+        label_workers: processes labelling a tracked dataset (not part of the data: any
+            number gives the same labels, so it is not in :meth:`source`).
     """
 
     n_baseline: int | None = None
@@ -172,9 +178,13 @@ class DataSpec:
     split_seed: int = 0
     lane_width: float = DEFAULT_LANE_WIDTH
     family: str = "cubic"
+    tracking: Mapping[str, Any] | None = None
+    label_workers: int = 1
 
     def __post_init__(self) -> None:
         require_choice("family", self.family, tuple(FAMILIES))
+        object.__setattr__(self, "tracking", tracking_dict(self.tracking))
+        require_int("label_workers", self.label_workers, minimum=1, maximum=MAX_LABEL_WORKERS)
         for name in ("n_baseline", "n_comfort", "n_mobility"):
             if getattr(self, name) is not None:
                 require_int(name, getattr(self, name), minimum=10, maximum=MAX_ROWS)
@@ -192,8 +202,9 @@ class DataSpec:
             "lane_width": self.lane_width,
             # Recorded only when not the paper's cubic, so earlier artifacts still match.
             **({"family": self.family} if self.family != "cubic" else {}),
+            **({"tracking": dict(self.tracking)} if self.tracking is not None else {}),
         }
 
     def splits(self, profile: str) -> tuple[Dataset, Dataset, Dataset]:
         """Train / validation / test splits of ``profile``'s dataset."""
-        return splits_from_source(self.source(profile))
+        return splits_from_source(self.source(profile), workers=self.label_workers)
