@@ -386,6 +386,18 @@ SECTIONS: tuple[Section, ...] = (
              {"optimum": "o.json"}),),
     ),
     Section(
+        "tracked_datasets",
+        "the three datasets labelled by the driven lane change's optimum (cubic, 0.1 s "
+        "steering lag): label time with one and two worker processes",
+        tuple(Run(("lc-planner", "datasets", "--tracking", "st", "--actuator-lag", "0.1",
+                   "--workers", w, "--out", f"{{tmp}}/w{w}"),
+                  ("lc-planner", "datasets", "--tracking", "st", "--actuator-lag", "0.1",
+                   "--profiles", "mobility", "--n", "50", "--workers", w, "--out",
+                   f"{{tmp}}/w{w}"),
+                  {}, stdout=f"workers_{w}") for w in ("1", "2")),
+        timing=True,
+    ),
+    Section(
         "driven_planners",
         "planners trained on the driven lane change's optimum (cubic, 0.1 s steering lag) "
         "against today's, the closed form and the tracked optimum, all driven",

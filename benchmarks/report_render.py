@@ -982,7 +982,15 @@ BLOCKS: dict[str, dict[str, Callable[[dict], str]]] = {
     "tracking_targets": {"table": _tracking_table},
     "driven_study": {"table": _driven_study_table},
     "driven_optimum": {"table": _driven_optimum_table},
-    "driven_planners": {"table": _driven_planners_table},
+    "tracked_datasets": {
+        "output": lambda r: "".join(
+            f"`--workers {w}`:\n\n```\n{r['stdout'][f'workers_{w}']}```\n\n" for w in (1, 2)
+        )
+    },
+    "driven_planners": {
+        "table": _driven_planners_table,
+        "train": lambda r: "```\n" + r["stdout"]["train"] + "```\n",
+    },
 }
 """Section → block name → the function making the block from the section's ``results``."""
 

@@ -257,19 +257,19 @@ class Dataset(ScenarioColumns):
                              f"{len(trackings)}")  # fmt: skip
         text = trackings.pop()
         try:
-            tracking = json.loads(text) if text else None
-            return cls(
-                profile=profiles.pop(),
-                a_lim=float(column("a_lim")[0]),
-                lane_width=float(column("lane_width")[0]),
-                X=X,
-                y=column("sx_star"),
-                feasible=column("feasible").astype(bool),
-                family=families.pop(),
-                tracking=tracking,
-            )
+            tracking = tracking_dict(json.loads(text)) if text else None
         except (ValueError, TypeError) as exc:  # (json's errors are ValueErrors)
             raise ValueError(f"{path}: column tracking: {exc}") from None
+        return cls(
+            profile=profiles.pop(),
+            a_lim=float(column("a_lim")[0]),
+            lane_width=float(column("lane_width")[0]),
+            X=X,
+            y=column("sx_star"),
+            feasible=column("feasible").astype(bool),
+            family=families.pop(),
+            tracking=tracking,
+        )
 
 
 def tracking_dict(tracking: object) -> dict[str, Any] | None:

@@ -4,9 +4,9 @@ worker processes.
 Labelling by the driven lane change means driving candidates: about one lane change per row of
 the baseline grid (its rows share 21 speeds, and rows sharing a speed share one threshold
 search) and seven to ten per row of an LHS dataset, whose speeds are all distinct. ``workers``
-processes take contiguous blocks of the rows sorted by speed, so that rows sharing a speed
-mostly stay together. Every lane change is integrated on its own (elementwise arithmetic), so
-the labels do not depend on the blocks: any ``workers`` gives the same labels.
+processes take interleaved blocks of the rows sorted by speed, so that each has the same mix of
+short and long lane changes. Every lane change is integrated on its own (elementwise
+arithmetic), so the labels do not depend on the blocks: any ``workers`` gives the same labels.
 """
 
 from __future__ import annotations
@@ -51,8 +51,11 @@ def tracked_labels(
     driven as ``tracking`` says (:class:`lc_env.tracking.simulate.TrackingConfig` fields), in
     ``workers`` processes (1: this one)."""
     workers = require_int("workers", workers, minimum=1, maximum=MAX_LABEL_WORKERS)
+    # Every worker takes every workers-th row by speed: blocks with the same spread of speeds
+    # (a lane change's cost grows with its duration), each still covering every speed value,
+    # whose threshold searches it repeats (21 of them on the baseline grid: negligible).
     order = np.argsort(X[:, 0], kind="stable")
-    blocks = [b for b in np.array_split(order, workers) if b.size]
+    blocks = [b for b in (order[i::workers] for i in range(workers)) if b.size]
     if len(blocks) <= 1:
         return _label_block(X, a_lim, lane_width, family, tracking)
     y, feasible = np.empty(len(X)), np.empty(len(X), dtype=bool)

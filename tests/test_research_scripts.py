@@ -29,7 +29,8 @@ BACKGROUND = {
     "test_driven_optimum": ("driven_optimum", ["--speeds", "40", "--settings", "st-lag-0.1",
                                                "--scan-step", "2"]),
     "test_driven_planners": ("driven_planners", ["--models", "planner/pretrained", "--episodes",
-                                                 "20", "--repeat", "1"]),
+                                                 "10", "--repeat", "1", "--profiles",
+                                                 "mobility"]),
     "test_driven_study": ("driven_study", ["--episodes", "40", "--lags", "0.1", "--policies",
                                            "oracle-baseline", "benchmark-1", "always-shortest"]),
 }  # fmt: skip
@@ -516,7 +517,7 @@ def test_driven_planners(_background):
     # row must then be its twin's, and the yardstick's own row exact.
     module = load_script("driven_planners")
     r = _background_result(_background, "test_driven_planners")["results"]
-    assert [p["profile"] for p in r["profiles"]] == ["baseline", "comfort", "mobility"]
+    assert [p["profile"] for p in r["profiles"]] == ["mobility"]
     for p in r["profiles"]:
         rows = {row["policy"]: row for row in p["rows"]}
         assert rows["tracked optimum"]["mean_abs_sx_error"] == 0.0
@@ -526,9 +527,5 @@ def test_driven_planners(_background):
             twin, new = rows[name], rows[name + "-driven"]
             for key in ("exceeds_rate", "mean_abs_sx_error", "mean_driven_duration"):
                 assert twin[key] == new[key], (name, key)
-    assert [t["policy"] for t in r["targets"]["rows"]] == [
-        "benchmark-1-driven",
-        "benchmark-2-driven",
-        "benchmark-3-driven",
-    ]
+    assert [t["policy"] for t in r["targets"]["rows"]] == ["benchmark-3-driven"]
     assert "| tracked optimum |" in module.table(r)

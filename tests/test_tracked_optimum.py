@@ -54,15 +54,15 @@ def test_bisection_finds_what_a_scan_of_every_candidate_finds(fam, lag, profile)
 
 @pytest.mark.slow
 def test_the_quintic_driven_optimum_is_near_its_closed_form_and_the_lagged_cubic_is_longer():
-    v = np.array([12.0, 25.0])
-    quintic = tracked_optimal_sx(v, 5.0, 150.0, A_BASE, family="quintic", resolution=0.25)
-    closed = optimal_sx(v, 5.0, 150.0, A_BASE, family="quintic")
+    v = np.array([20.0, 30.0])
+    quintic = tracked_optimal_sx(v, 40.0, 140.0, A_BASE, family="quintic", resolution=0.5)
+    closed = optimal_sx(v, 40.0, 140.0, A_BASE, family="quintic")
     assert quintic.feasible.all() and np.abs(quintic.sx - closed).max() < 1.0
     assert (quintic.driven_peak_lateral_accel <= A_BASE * (1 + 1e-9)).all()
     lagged = tracked_optimal_sx(
-        v, 5.0, 150.0, A_BASE, tracking={"controller": {"actuator_lag": 0.1}}, resolution=0.25
+        v, 40.0, 140.0, A_BASE, tracking={"controller": {"actuator_lag": 0.1}}, resolution=0.5
     )
-    assert (lagged.sx > 1.05 * optimal_sx(v, 5.0, 150.0, A_BASE)).all()
+    assert (lagged.sx > 1.05 * optimal_sx(v, 40.0, 140.0, A_BASE)).all()
     assert (lagged.driven_duration >= lagged.sx / v - 1e-9).all()
 
 

@@ -70,59 +70,76 @@ class Args:
         require_float("scan_step", self.scan_step, 0.01, 10.0)
 
 
-def departure(args: Args, setting: str, family: str, profile: str) -> dict[str, Any]:
-    """Part 1 for one setting, family and profile, at every speed."""
+PROFILE_NAMES = ("baseline", "comfort", "mobility")
+
+
+def departure(args: Args, setting: str, family: str) -> list[dict[str, Any]]:
+    """Part 1 for one setting and family, every profile at every speed (one search: each lane
+    change's is its own)."""
     from lc_env.optimum import optimal_sx
     from lc_env.profiles import PROFILE_LIMITS
     from lc_env.tracking.optimum import tracked_optimal_sx
 
-    v = np.array(args.speeds) / 3.6
-    a = PROFILE_LIMITS[profile]
+    n = len(args.speeds)
+    v = np.tile(np.array(args.speeds) / 3.6, len(PROFILE_NAMES))
+    a = np.repeat([PROFILE_LIMITS[p] for p in PROFILE_NAMES], n)
     closed = optimal_sx(v, SX_MIN, 1e4, a, SY, family=family)
     got = tracked_optimal_sx(v, SX_MIN, WIDE * closed, a, SY, family=family,
                              tracking=SETTINGS[setting])  # fmt: skip
-    if not got.feasible.all():
-        raise RuntimeError(f"{setting}, {family}, {profile}: no S_x up to {WIDE:g} × the closed "
-                           "form meets the limit; widen WIDE")  # fmt: skip
-    return {
-        "setting": setting, "family": family, "profile": profile,
-        "closed_form": closed.tolist(), "tracked": got.sx.tolist(),
-        "ratio_pct": (100 * (got.sx / closed - 1)).tolist(),
-        "difference": (got.sx - closed).tolist(),
-        "feasible": got.feasible.tolist(), "lane_changes": got.lane_changes,
-    }  # fmt: skip
+    rows = []
+    for j, profile in enumerate(PROFILE_NAMES):
+        sl = slice(j * n, (j + 1) * n)
+        if not got.feasible[sl].all():
+            raise RuntimeError(f"{setting}, {family}, {profile}: no S_x up to {WIDE:g} × the "
+                               "closed form meets the limit; widen WIDE")  # fmt: skip
+        rows.append({
+            "setting": setting, "family": family, "profile": profile,
+            "closed_form": closed[sl].tolist(), "tracked": got.sx[sl].tolist(),
+            "ratio_pct": (100 * (got.sx[sl] / closed[sl] - 1)).tolist(),
+            "difference": (got.sx[sl] - closed[sl]).tolist(),
+            "feasible": got.feasible[sl].tolist(), "lane_changes": got.lane_changes,
+        })  # fmt: skip
+    return rows
 
 
-def monotonicity(args: Args, setting: str, family: str, profile: str) -> dict[str, Any]:
-    """Part 2 for one setting, family and profile: every candidate up to 1.3 × the closed form."""
+def monotonicity(args: Args, setting: str, family: str) -> list[dict[str, Any]]:
+    """Part 2 for one setting and family, every profile: every candidate up to 1.3 × the
+    closed form, all driven together."""
     from lc_env.optimum import optimal_sx, within_limit
     from lc_env.profiles import PROFILE_LIMITS
     from lc_env.tracking.simulate import track
 
-    a = PROFILE_LIMITS[profile]
-    v_all, sx_all, owner = [], [], []
-    for i, kmh in enumerate(args.speeds):
-        v = kmh / 3.6
-        top = 1.3 * float(optimal_sx(v, SX_MIN, 1e4, a, SY, family=family))
-        sx = np.arange(SX_MIN, top, args.scan_step)
-        v_all.append(np.full(sx.size, v))
-        sx_all.append(sx)
-        owner.append(np.full(sx.size, i))
-    v_arr, sx_arr, who = (np.concatenate(x) for x in (v_all, sx_all, owner))
+    v_all, sx_all, owner, lim = [], [], [], []
+    for j, profile in enumerate(PROFILE_NAMES):
+        a = PROFILE_LIMITS[profile]
+        for i, kmh in enumerate(args.speeds):
+            v = kmh / 3.6
+            top = 1.3 * float(optimal_sx(v, SX_MIN, 1e4, a, SY, family=family))
+            sx = np.arange(SX_MIN, top, args.scan_step)
+            v_all.append(np.full(sx.size, v))
+            sx_all.append(sx)
+            owner.append(np.full(sx.size, j * len(args.speeds) + i))
+            lim.append(np.full(sx.size, a))
+    v_arr, sx_arr, who, a_arr = (np.concatenate(x) for x in (v_all, sx_all, owner, lim))
     d = track(v_arr, sx_arr, SY, family, SETTINGS[setting])
-    meets = d.ok & within_limit(d.peak_lateral_accel, a)
-    bent, rises = [], 0
-    for i, kmh in enumerate(args.speeds):
-        m, pk = meets[who == i], d.peak_lateral_accel[who == i]
-        first = int(np.argmax(m)) if m.any() else m.size
-        if not m[first:].all():
-            bent.append(kmh)
-        rises += int((np.diff(pk) > 0).sum())
-    return {
-        "setting": setting, "family": family, "profile": profile,
-        "lane_changes": int(sx_arr.size), "not_monotone_at_kmh": bent,
-        "rising_steps": rises, "steps": int(sx_arr.size - len(args.speeds)),
-    }  # fmt: skip
+    meets = d.ok & within_limit(d.peak_lateral_accel, a_arr)
+    rows = []
+    for j, profile in enumerate(PROFILE_NAMES):
+        bent, rises, lanes = [], 0, 0
+        for i, kmh in enumerate(args.speeds):
+            mine = who == j * len(args.speeds) + i
+            m, pk = meets[mine], d.peak_lateral_accel[mine]
+            first = int(np.argmax(m)) if m.any() else m.size
+            if not m[first:].all():
+                bent.append(kmh)
+            rises += int((np.diff(pk) > 0).sum())
+            lanes += int(mine.sum())
+        rows.append({
+            "setting": setting, "family": family, "profile": profile,
+            "lane_changes": lanes, "not_monotone_at_kmh": bent,
+            "rising_steps": rises, "steps": lanes - len(args.speeds),
+        })  # fmt: skip
+    return rows
 
 
 def table(r: dict[str, Any]) -> str:
@@ -168,9 +185,8 @@ def main(argv: list[str] | None = None) -> int:
     with threadpool_limits(limits=1):
         for setting in args.settings:
             for family in ("cubic", "quintic"):
-                for profile in ("baseline", "comfort", "mobility"):
-                    dep.append(departure(args, setting, family, profile))
-                    mono.append(monotonicity(args, setting, family, profile))
+                dep += departure(args, setting, family)
+                mono += monotonicity(args, setting, family)
     r = {"speeds_kmh": list(args.speeds), "scan_step": args.scan_step, "sy": SY,
          "settings": {k: SETTINGS[k] for k in args.settings}, "departure": dep,
          "monotonicity": mono, "quick": args.quick,

@@ -71,6 +71,8 @@ class Args:
     tracking: str = arg("st", "vehicle model", choices=("ks", "st"))
     actuator_lag: float = arg(0.1, "steering lag, s")
     repeat: int = arg(5, "timed calls per plan_batch / closed-form figure")
+    profiles: tuple[str, ...] = arg(tuple(PROFILE_POLICIES), "profiles compared",
+                                    choices=tuple(PROFILE_POLICIES))  # fmt: skip
     json: str | None = arg(None, "write the results to this JSON file", metavar="FILE")
 
     def __post_init__(self) -> None:
@@ -78,6 +80,9 @@ class Args:
         require_int("seed", self.seed, minimum=0)
         require_float("actuator_lag", self.actuator_lag, 0.0, 1.0)
         require_int("repeat", self.repeat, minimum=1)
+        if not self.profiles or not set(self.profiles) <= set(PROFILE_POLICIES):
+            raise ValueError(f"profiles: give some of {', '.join(PROFILE_POLICIES)}, got "
+                             f"{self.profiles!r}")  # fmt: skip
 
 
 def _timed(fn: Any, repeat: int) -> tuple[Any, float]:
@@ -221,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
     X = off_grid_scenarios(args.episodes, args.seed)
     started = time.perf_counter()
     with threadpool_limits(limits=1):
-        profiles = [compare_profile(args, p, X, models, tracking) for p in PROFILE_POLICIES]
+        profiles = [compare_profile(args, p, X, models, tracking) for p in args.profiles]
     r = {"episodes": args.episodes, "seed": args.seed, "tracking": tracking,
          "models": str(new_dir), "profiles": profiles, "targets": targets(profiles),
          "seconds": time.perf_counter() - started}  # fmt: skip
@@ -230,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
         write_json({"args": asdict(args), "date": datetime.now(timezone.utc).isoformat(),
                     "results": r}, args.json)  # fmt: skip
         print("wrote", args.json)
-    full = args.episodes == TARGET_EPISODES
+    full = args.episodes == TARGET_EPISODES and len(args.profiles) == len(PROFILE_POLICIES)
     return 1 if full and not r["targets"]["met"] else 0
 
 

@@ -6,7 +6,7 @@ single-track model, and the tracking's speed.
 
 The first line is the documented run (the full sizes are the defaults; it times things, so run
 it on an otherwise idle machine: about four minutes); ``--quick`` is a smoke run
-(3 speeds, N = 200, one repeat) whose numbers are not the documented ones. Needs
+(3 speeds, N = 200, one repeat, steps down to 5 ms) whose numbers are not the documented ones. Needs
 ``commonroad-vehicle-models`` (the ``commonroad`` extra) for the library's loop of part 4.
 
 1. **Planned against driven.** Every lane change changes lanes by S_y = 3.5 m at V_s = 20, 30, …,
@@ -78,7 +78,7 @@ DENSE = 200_001
 LIBRARY_ID = {"ford_escort": 1, "bmw320i": 2, "vw_vanagon": 3}
 """The library's ``setup_vehicle_parameters(vehicle_id=...)`` of each named set."""
 QUICK = {"speeds": (20.0, 60.0, 120.0), "sizes": (200,), "loop_episodes": 8,
-         "library_episodes": 4, "repeat": 1}  # fmt: skip
+         "library_episodes": 4, "repeat": 1, "steps": (0.02, 0.01, 0.005)}  # fmt: skip
 """What ``--quick`` replaces."""
 
 
@@ -102,7 +102,7 @@ class Args:
     quick: bool = arg(
         False,
         "smoke sizes (not the documented numbers): --speeds 20 60 120 "
-        "--sizes 200 --loop-episodes 8 --library-episodes 4 --repeat 1",
+        "--sizes 200 --loop-episodes 8 --library-episodes 4 --repeat 1 --steps 0.02 0.01 0.005",
     )
     json: str | None = arg(None, "write the results to this JSON file", metavar="FILE")
 
