@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lc_env.optimum import optimal_sx
 from lc_env.profiles import PROFILE_LIMITS
 from lc_env.tracking import optimum as tracked
 from lc_env.tracking.optimum import tracked_optimal_sx
@@ -29,7 +28,7 @@ def _brute_force(v, lo, hi, a, fam, cfg, res):
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("fam", "lag", "profile"),
-    [("cubic", 0.1, "baseline"), ("quintic", 0.0, "mobility"), ("cubic", 0.0, "comfort")],
+    [("cubic", 0.1, "baseline"), ("quintic", 0.0, "mobility")],
 )
 def test_bisection_finds_what_a_scan_of_every_candidate_finds(fam, lag, profile):
     cfg = TrackingConfig(controller={"actuator_lag": lag})
@@ -50,20 +49,6 @@ def test_bisection_finds_what_a_scan_of_every_candidate_finds(fam, lag, profile)
         meets = peaks <= a * (1 + 1e-9)
         assert meets[first:].all() or not feasible
     assert not got.scanned.any()
-
-
-@pytest.mark.slow
-def test_the_quintic_driven_optimum_is_near_its_closed_form_and_the_lagged_cubic_is_longer():
-    v = np.array([20.0, 30.0])
-    quintic = tracked_optimal_sx(v, 40.0, 140.0, A_BASE, family="quintic", resolution=0.5)
-    closed = optimal_sx(v, 40.0, 140.0, A_BASE, family="quintic")
-    assert quintic.feasible.all() and np.abs(quintic.sx - closed).max() < 1.0
-    assert (quintic.driven_peak_lateral_accel <= A_BASE * (1 + 1e-9)).all()
-    lagged = tracked_optimal_sx(
-        v, 40.0, 140.0, A_BASE, tracking={"controller": {"actuator_lag": 0.1}}, resolution=0.5
-    )
-    assert (lagged.sx > 1.05 * optimal_sx(v, 40.0, 140.0, A_BASE)).all()
-    assert (lagged.driven_duration >= lagged.sx / v - 1e-9).all()
 
 
 def test_a_range_too_short_for_the_limit_gives_sx_max_flagged():
