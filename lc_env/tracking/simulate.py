@@ -162,7 +162,7 @@ def tracking_config(value: object) -> TrackingConfig | None:
     """``value`` as the environments take it: None or ``"none"`` (no tracking: the CLI's
     spelling too), ``"ks"`` or ``"st"`` (the default settings on that model), a
     :class:`TrackingConfig`, or a mapping of its fields."""
-    if value is None or value == "none":
+    if value is None or (isinstance(value, str) and value == "none"):
         return None
     if isinstance(value, TrackingConfig):
         return value
