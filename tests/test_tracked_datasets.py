@@ -55,6 +55,8 @@ def test_the_data_source_records_the_tracking_and_regenerates_once():
     source = spec.source("mobility")
     assert source["tracking"]["controller"]["actuator_lag"] == 0.1
     assert "tracking" not in DataSpec(n_mobility=10).source("mobility")
+    assert set(spec.record()) - set(DataSpec(label_workers=2).record()) == {"tracking"}
+    assert "label_workers" not in spec.record()
     assert json.loads(json.dumps(source)) == source  # JSON-ready, for the artifact metadata
     first = spec.splits("mobility")
     assert splits_from_source(source) is first  # labelled once per process

@@ -205,6 +205,16 @@ class DataSpec:
             **({"tracking": dict(self.tracking)} if self.tracking is not None else {}),
         }
 
+    def record(self) -> dict[str, Any]:
+        """The data as an artifact records it (``metadata["data_spec"]``): the fields, without
+        ``label_workers`` (which changes no label) and with ``tracking`` only where the labels
+        were driven, so a planned-label artifact records what it always did."""
+        out = asdict(self)
+        del out["label_workers"]
+        if out["tracking"] is None:
+            del out["tracking"]
+        return out
+
     def splits(self, profile: str) -> tuple[Dataset, Dataset, Dataset]:
         """Train / validation / test splits of ``profile``'s dataset."""
         return splits_from_source(self.source(profile), workers=self.label_workers)

@@ -16,7 +16,7 @@ error-weighted gate (:mod:`planner.training.gate`), the rest being the same.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 from typing import Any
 
@@ -169,5 +169,5 @@ def train_models(
                 tr, va, name=name, test=te, source=data.source(profile), **common
             )
     for planner in out.values():
-        planner.metadata["data_spec"] = asdict(data)
+        planner.metadata["data_spec"] = data.record()
     return {n: out[n] for n in names}
