@@ -319,9 +319,9 @@ SECTIONS: tuple[Section, ...] = (
     ),
     Section(
         "artifact_provenance",
-        "what produced each shipped artifact; two retrained by their recorded command",
-        (Run(_script("artifact_provenance", "--retrain", "benchmark-2", "sb3-comfort",
-                     "--json", "{tmp}/a.json"),
+        "what produced each shipped artifact; three retrained by their recorded command",
+        (Run(_script("artifact_provenance", "--retrain", "benchmark-2", "benchmark-3-driven",
+                     "sb3-comfort", "--json", "{tmp}/a.json"),
              _script("artifact_provenance", "--json", "{tmp}/a.json"),
              {"artifacts": "a.json"}, ok_codes=(0, 1)),),
     ),
@@ -401,19 +401,11 @@ SECTIONS: tuple[Section, ...] = (
         "driven_planners",
         "planners trained on the driven lane change's optimum (cubic, 0.1 s steering lag) "
         "against today's, the closed form and the tracked optimum, all driven",
-        # The full run keeps its models in results/driven-models (ignored by git), to be
-        # looked at, or shipped, after the report.
-        (Run(("lc-planner", "train", "--tracking", "st", "--actuator-lag", "0.1", "--workers",
-              "2", "--no-progress", "--out", "results/driven-models"),
-             ("lc-planner", "train", "--models", "benchmark-3", "--tracking", "st",
-              "--actuator-lag", "0.1", "--n-mobility", "40", "--max-epochs", "2",
-              "--no-progress", "--out", "{tmp}/models"),
-             {}, stdout="train"),
-         Run(_script("driven_planners", "--models", "results/driven-models", "--json",
+        # The shipped driven planners (trained by their catalog command, not here).
+        (Run(_script("driven_planners", "--json", "{tmp}/p.json"),
+             _script("driven_planners", "--episodes", "200", "--repeat", "1", "--json",
                      "{tmp}/p.json"),
-             _script("driven_planners", "--models", "{tmp}/models", "--episodes", "200",
-                     "--repeat", "1", "--json", "{tmp}/p.json"),
-             {"planners": "p.json"}, ok_codes=(0, 1))),
+             {"planners": "p.json"}, ok_codes=(0, 1)),),
         timing=True,
     ),
     Section(

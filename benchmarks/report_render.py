@@ -943,6 +943,40 @@ def _driven_planners_table(r: dict) -> str:
     return _renderer_module("driven_planners").table(r["planners"]["results"])
 
 
+def _driven_training_table(r: dict) -> str:
+    from planner.training.summary import table
+
+    return "```\n" + table(r["planners"]["results"]["training"]) + "\n```\n"
+
+
+def _profile(r: dict, name: str) -> dict:
+    """The driven_planners results of profile ``name``."""
+    return next(p for p in r["planners"]["results"]["profiles"] if p["profile"] == name)
+
+
+def _driven_margins(r: dict) -> list[tuple[float, str]]:
+    """(points by which each driven twin is above the limit + 5 % less often than today's
+    planner of its name, that name), smallest first."""
+    out = []
+    for p in r["planners"]["results"]["profiles"]:
+        by = {row["policy"]: row for row in p["rows"]}
+        for name, row in by.items():
+            twin = name.removesuffix("-driven")
+            if twin != name and twin in by:
+                out.append((100 * (by[twin]["exceeds_rate"] - row["exceeds_rate"]), twin))
+    return sorted(out)
+
+
+DRIVEN_PLANNERS_FACTS: dict[str, Callable[[dict], str]] = {
+    "margin_min": lambda r: "{:.1f} points ({})".format(*_driven_margins(r)[0]),
+    "margin_max": lambda r: "{:.1f} ({})".format(*_driven_margins(r)[-1]),
+    # The comfort dataset's rows in the lowest speed band, of all its rows.
+    "comfort_low_rows": lambda r: "{:,} of its {:,}".format(
+        (rows := _profile(r, "comfort")["dataset_rows_by_band"])[0], sum(rows)
+    ),
+}
+
+
 def _driven_study_table(r: dict) -> str:
     return _renderer_module("driven_study").table(r["driven"]["results"])
 
@@ -989,7 +1023,7 @@ BLOCKS: dict[str, dict[str, Callable[[dict], str]]] = {
     },
     "driven_planners": {
         "table": _driven_planners_table,
-        "train": lambda r: "```\n" + r["stdout"]["train"] + "```\n",
+        "train": _driven_training_table,
     },
 }
 """Section → block name → the function making the block from the section's ``results``."""
@@ -1009,6 +1043,7 @@ FACTS: dict[str, dict[str, Callable[[dict], str]]] = {
     "plan_batch_memory": MEMORY_FACTS,
     "record_reading_memory": RECORD_MEMORY_FACTS,
     "scenarios": SCENARIO_FACTS,
+    "driven_planners": DRIVEN_PLANNERS_FACTS,
 }
 """Section → name → a derived number of the section's ``results``, formatted."""
 

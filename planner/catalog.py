@@ -2,7 +2,9 @@
 
 :data:`SHIPPED` lists the models shipped in ``planner/pretrained/<name>/`` with their kind
 (``gated``, ``single`` or ``sb3``), the profile each serves (its reward and regret are measured
-against that profile's limit) and the command that reproduces it. :func:`load_pretrained` and
+against that profile's limit) and the command that reproduces it. Each MLP planner has a driven
+twin, ``NAME-driven`` (:data:`SHIPPED_DRIVEN`), trained on the optimum of the lane change driven
+on a vehicle (:data:`DRIVEN_TRACKING`) rather than the planned curve's. :func:`load_pretrained` and
 :func:`load` are the two loaders; both return a :class:`Policy`. :func:`resolve` is the one
 resolver every option that names a model goes through (``lc-planner plan --model``,
 ``personalize --base``, ``benchmark --policies``, ``render --policy``): a shipped or registered
@@ -38,6 +40,9 @@ __all__ = [
     "SHIPPED",
     "SHIPPED_PLANNERS",
     "SHIPPED_AGENTS",
+    "SHIPPED_DRIVEN",
+    "DRIVEN_SUFFIX",
+    "DRIVEN_TRACKING",
     "entry",
     "shipped_names",
     "available_pretrained",
@@ -110,6 +115,11 @@ class CatalogEntry:
         profile: the profile it serves (``baseline``, ``comfort`` or ``mobility``).
         reproduce: the command that retrains it.
         description: one line for listings.
+        tracking: ``"none"`` for a planner of the planned curve's optimum (the paper's), or the
+            vehicle model (``"ks"``, ``"st"``; the BMW 320i, the default controller) whose driven
+            lane change's optimum labelled its data: score it with ``--tracking`` this and
+            ``--actuator-lag`` ``actuator_lag``.
+        actuator_lag: the steering lag of that vehicle, s (0 with ``tracking="none"``).
     """
 
     name: str
@@ -117,6 +127,13 @@ class CatalogEntry:
     profile: str
     reproduce: str
     description: str
+    tracking: str = "none"
+    actuator_lag: float = 0.0
+
+    @property
+    def driven(self) -> bool:
+        """Whether it was trained on the driven lane change's optimum (``tracking`` not none)."""
+        return self.tracking != "none"
 
     @property
     def path(self) -> Path:
@@ -137,51 +154,83 @@ def _agent(profile: str) -> CatalogEntry:
     )
 
 
-SHIPPED = MappingProxyType(
-    {
-        e.name: e
-        for e in (
-            CatalogEntry(
-                "planner-pcomf",
-                "gated",
-                "comfort",
-                _TRAIN,
-                "the paper's Planner-Pcomf: linear P head, error-winner gate",
-            ),
-            CatalogEntry(
-                "planner-pmobi",
-                "gated",
-                "mobility",
-                _TRAIN,
-                "the paper's Planner-Pmobi: linear P head, error-winner gate",
-            ),
-            CatalogEntry(
-                "planner-pcomf-plus",
-                "gated",
-                "comfort",
-                _TRAIN,
-                "Planner-Pcomf's stage 1 with a residual P head that can learn the comfort profile",
-            ),
-            CatalogEntry(
-                "planner-pmobi-plus",
-                "gated",
-                "mobility",
-                _TRAIN,
-                "Planner-Pmobi's stage 1 with a residual P head that can learn the mobility profile",
-            ),
-            CatalogEntry(
-                "benchmark-1", "single", "baseline", _TRAIN, "MLP on the baseline grid (= stage 1)"
-            ),
-            CatalogEntry("benchmark-2", "single", "comfort", _TRAIN, "MLP on the comfort data"),
-            CatalogEntry("benchmark-3", "single", "mobility", _TRAIN, "MLP on the mobility data"),
-            *(_agent(p) for p in PROFILES),
-        )
-    }
-)
-"""Name → :class:`CatalogEntry` of every shipped model, planners in training order first."""
+DRIVEN_SUFFIX = "-driven"
+"""What the name of a shipped planner trained on the driven lane change's optimum appends to the
+name of its planned-curve twin."""
 
-SHIPPED_PLANNERS = tuple(n for n, e in SHIPPED.items() if e.kind != "sb3")
-"""The MLP planners ``lc-planner train`` ships, in training order."""
+DRIVEN_TRACKING = ("st", 0.1)
+"""The vehicle model and steering lag (s) the shipped driven planners were trained for: the
+paper's cubic, where that optimum leaves the closed form most (docs/results.md, "Planners for
+the driven lane change")."""
+
+_TRAIN_DRIVEN = (
+    f"lc-planner train --tracking {DRIVEN_TRACKING[0]} --actuator-lag {DRIVEN_TRACKING[1]:g} "
+    f"--workers 2 --suffix={DRIVEN_SUFFIX} --out planner/pretrained"
+)
+
+
+def _driven(e: CatalogEntry) -> CatalogEntry:
+    """The driven twin of the planned-curve planner ``e``."""
+    return CatalogEntry(
+        e.name + DRIVEN_SUFFIX,
+        e.kind,
+        e.profile,
+        _TRAIN_DRIVEN,
+        f"{e.description}; trained on the optimum of the lane change driven on the ST model, "
+        f"steering lag {DRIVEN_TRACKING[1]:g} s",
+        *DRIVEN_TRACKING,
+    )
+
+
+_PLANNERS = (
+    CatalogEntry(
+        "planner-pcomf",
+        "gated",
+        "comfort",
+        _TRAIN,
+        "the paper's Planner-Pcomf: linear P head, error-winner gate",
+    ),
+    CatalogEntry(
+        "planner-pmobi",
+        "gated",
+        "mobility",
+        _TRAIN,
+        "the paper's Planner-Pmobi: linear P head, error-winner gate",
+    ),
+    CatalogEntry(
+        "planner-pcomf-plus",
+        "gated",
+        "comfort",
+        _TRAIN,
+        "Planner-Pcomf's stage 1 with a residual P head that can learn the comfort profile",
+    ),
+    CatalogEntry(
+        "planner-pmobi-plus",
+        "gated",
+        "mobility",
+        _TRAIN,
+        "Planner-Pmobi's stage 1 with a residual P head that can learn the mobility profile",
+    ),
+    CatalogEntry(
+        "benchmark-1", "single", "baseline", _TRAIN, "MLP on the baseline grid (= stage 1)"
+    ),
+    CatalogEntry("benchmark-2", "single", "comfort", _TRAIN, "MLP on the comfort data"),
+    CatalogEntry("benchmark-3", "single", "mobility", _TRAIN, "MLP on the mobility data"),
+)
+
+SHIPPED = MappingProxyType(
+    {e.name: e for e in (*_PLANNERS, *(_agent(p) for p in PROFILES), *map(_driven, _PLANNERS))}
+)
+"""Name → :class:`CatalogEntry` of every shipped model: the planners in training order, the
+agents, then the planners' driven twins."""
+
+SHIPPED_PLANNERS = tuple(n for n, e in SHIPPED.items() if e.kind != "sb3" and not e.driven)
+"""The MLP planners ``lc-planner train`` ships, in training order: also the names it trains
+(the driven twins are the same names trained with ``--tracking`` and ``--suffix``)."""
+
+SHIPPED_DRIVEN = tuple(n for n, e in SHIPPED.items() if e.driven)
+"""The planners trained on the driven lane change's optimum, in training order (the study's
+default policies leave them out: score them with ``--tracking``)."""
 
 SHIPPED_AGENTS = tuple(n for n, e in SHIPPED.items() if e.kind == "sb3")
 """The Stable-Baselines3 agents ``lc-planner train-agent`` ships."""
@@ -199,9 +248,14 @@ def entry(name: str) -> CatalogEntry:
     return SHIPPED[name]
 
 
-def shipped_names(kind: str | None = None) -> tuple[str, ...]:
-    """Shipped names, all of them or those of one ``kind``."""
-    return tuple(n for n, e in SHIPPED.items() if kind is None or e.kind == kind)
+def shipped_names(kind: str | None = None, *, driven: bool | None = False) -> tuple[str, ...]:
+    """Shipped names, all of them or those of one ``kind``: by default those of the planned
+    curve (the paper's), with ``driven=True`` the driven twins, with ``driven=None`` both."""
+    return tuple(
+        n
+        for n, e in SHIPPED.items()
+        if (kind is None or e.kind == kind) and (driven is None or e.driven == driven)
+    )
 
 
 def available_pretrained() -> list[str]:

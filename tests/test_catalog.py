@@ -23,6 +23,37 @@ def test_every_shipped_name_has_a_kind_a_profile_and_a_directory():
         catalog.entry("planner-x")
 
 
+def test_each_planner_has_a_driven_twin_left_out_of_the_study_defaults():
+    assert catalog.SHIPPED_DRIVEN == tuple(n + "-driven" for n in catalog.SHIPPED_PLANNERS)
+    assert catalog.shipped_names("single", driven=True) == (
+        "benchmark-1-driven", "benchmark-2-driven", "benchmark-3-driven",
+    )  # fmt: skip
+    assert set(catalog.shipped_names(driven=None)) == set(catalog.SHIPPED)
+    for name in catalog.SHIPPED_DRIVEN:
+        e, twin = catalog.entry(name), catalog.entry(name.removesuffix("-driven"))
+        assert e.driven and not twin.driven and (e.kind, e.profile) == (twin.kind, twin.profile)
+        assert (e.tracking, e.actuator_lag) == ("st", 0.1)
+        assert own_profile(name) == twin.profile
+        assert name not in DEFAULT_POLICIES
+
+
+@pytest.mark.parametrize("name", catalog.SHIPPED_DRIVEN)
+def test_a_driven_planner_records_the_vehicle_its_catalog_entry_names(name):
+    e = catalog.entry(name)
+    if not e.path.is_dir():
+        pytest.skip(f"{name} is not shipped in this checkout")
+    p = planner.load_pretrained(name)
+    assert p.name == name
+    tracking = p.metadata["source"]["tracking"]
+    assert tracking["model"] == e.tracking and tracking["vehicle"] == "bmw320i"
+    assert tracking["controller"]["actuator_lag"] == e.actuator_lag
+    assert p.metadata["data_spec"]["tracking"] == tracking
+    assert "label_workers" not in p.metadata["data_spec"]
+    # The catalog's command trains it: the artifact's own names the same flags.
+    for flag in ("--tracking st", "--actuator-lag 0.1", "--suffix=-driven"):
+        assert flag in e.reproduce and flag in p.metadata["reproduce"], flag
+
+
 def planner_profiles():
     from lc_env.profiles import PROFILES
 

@@ -37,6 +37,36 @@ def test_train_writes_all_models_table_and_figures(trained, capsys):
 
 
 @pytest.mark.slow
+def test_train_suffix_renames_the_models_it_trains_and_nothing_else(trained, tmp_path, capsys):
+    import shlex
+
+    from planner.catalog import load
+    from planner.cli import build_parser
+
+    out, _ = trained
+    argv = ["train", "--models", "planner-pcomf", "benchmark-1", "--suffix=-x", "--out"]
+    argv += [str(tmp_path), "--no-progress", "--n-baseline", "600", "--n-comfort", "200"]
+    argv += ["--n-mobility", "200", "--max-epochs", "3"]
+    assert main(argv) == 0
+    assert {p.name for p in tmp_path.iterdir()} == {"planner-pcomf-x", "benchmark-1-x"}
+    gated, stage1 = load(tmp_path / "planner-pcomf-x"), load(tmp_path / "benchmark-1-x")
+    assert gated.name == "planner-pcomf-x" and stage1.name == "benchmark-1-x"
+    assert gated.metadata["base"]["name"] == "benchmark-1-x"
+    before = load(out / "planner-pcomf")
+    for k, v in before.weights.items():  # the same seeds: the same weights, renamed only
+        assert gated.weights[k].tobytes() == v.tobytes(), k
+    command = gated.metadata["reproduce"]
+    assert "--models planner-pcomf " in command and command.count("--suffix=-x") == 1
+    assert build_parser().parse_args(shlex.split(command)[1:]).suffix == "-x"
+
+
+@pytest.mark.parametrize("suffix", ["a/b", "-" * 41, "é"])
+def test_train_refuses_a_suffix_that_is_no_directory_name(suffix, capsys):
+    assert main(["train", f"--suffix={suffix}", "--out", "unused"]) == 2
+    assert "--suffix: letters, digits" in capsys.readouterr().err
+
+
+@pytest.mark.slow
 def test_train_reuses_a_stage1_bit_for_bit(trained, tmp_path, capsys):
     out, _ = trained
     argv = [

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from scripts import RESEARCH, ROOT, load_script
 
@@ -529,3 +530,14 @@ def test_driven_planners(_background):
                 assert twin[key] == new[key], (name, key)
     assert [t["policy"] for t in r["targets"]["rows"]] == ["benchmark-3-driven"]
     assert "| tracked optimum |" in module.table(r)
+    for p in r["profiles"]:
+        assert sum(p["band_scenarios"]) == 10 and sum(p["dataset_rows_by_band"]) == 5_000
+        for row in p["rows"]:
+            rates = [x for x in row["exceeds_by_band"] if x is not None]
+            assert len(row["exceeds_by_band"]) == 5 and all(0.0 <= x <= 1.0 for x in rates)
+    assert {row["model"] for row in r["training"]} == {
+        "planner-pmobi-driven", "planner-pmobi-plus-driven", "benchmark-3-driven",
+    }  # fmt: skip
+    # Bands are [lo, hi) in km/h.
+    speeds = np.array([20.0, 39.99, 40.0, 99.99, 100.0, 120.0]) / 3.6
+    assert module.speed_band(speeds).tolist() == [0, 0, 1, 3, 4, 4]

@@ -1,12 +1,15 @@
 """The comparison that decides issue 32: planners trained on the driven lane change's optimum
 against today's, the planned curve's closed form and the tracked optimum itself, all driven.
 
-    .venv/bin/python benchmarks/research/driven_planners.py --models results/driven-models --json results/driven_planners.json
+    .venv/bin/python benchmarks/research/driven_planners.py --json results/driven_planners.json
     .venv/bin/python benchmarks/research/driven_planners.py --models DIR --episodes 300 --repeat 1
 
-The first line is the documented run, on the models ``lc-planner train --tracking st
---actuator-lag 0.1 --out results/driven-models`` trains (about ten minutes; it times things, so
-run it on an otherwise idle machine).
+The first line is the documented run, on the shipped driven planners (``benchmark-1-driven``
+and the rest of :data:`planner.catalog.SHIPPED_DRIVEN`, which ``lc-planner train --tracking st
+--actuator-lag 0.1 --workers 2 --suffix=-driven --out planner/pretrained`` trains in about
+sixteen minutes). ``--models DIR`` compares others: ``DIR/NAME`` as ``lc-planner train --out
+DIR`` writes them, or ``DIR/NAME-driven`` where that is absent. It times things: run it on an
+otherwise idle machine.
 
 On ``--episodes`` fresh scenarios (:func:`planner.datasets.off_grid_scenarios`, seed
 ``--seed``: V_s uniform on 20–120 km/h, an ordered pair uniform on [5, 250] m, none on the
@@ -58,14 +61,17 @@ TARGET_SX = 1.0
 TARGET_POINTS = 0.01
 TARGET_SPEEDUP = 1_000.0
 TARGET_EPISODES = 10_000
+BANDS_KMH = (20, 40, 60, 80, 100, 120)
+"""The speed bands (km/h) the share above the limit is also given by."""
 
 
 @dataclass(frozen=True)
 class Args:
     """Which models, on how many scenarios, driven how."""
 
-    models: str = arg("results/driven-models", "directory of the new planners (lc-planner train "
-                      "--tracking ... --out DIR)", metavar="DIR")  # fmt: skip
+    models: str | None = arg(None, "directory of the new planners (lc-planner train --tracking "
+                             "... --out DIR; default: the shipped -driven ones)",
+                             metavar="DIR")  # fmt: skip
     episodes: int = arg(TARGET_EPISODES, "fresh scenarios")
     seed: int = arg(12345, "seed of the fresh scenarios")
     tracking: str = arg("st", "vehicle model", choices=("ks", "st"))
@@ -95,18 +101,42 @@ def _timed(fn: Any, repeat: int) -> tuple[Any, float]:
     return out, float(np.median(times))
 
 
+def speed_band(speed: np.ndarray) -> np.ndarray:
+    """The index into :data:`BANDS_KMH` of each speed (m/s)."""
+    edges = np.asarray(BANDS_KMH[1:-1], dtype=float) / 3.6
+    return np.searchsorted(edges, speed, side="right")
+
+
+def dataset_rows_by_band(profile: str) -> list[int]:
+    """How many rows of the profile's default dataset (the one the planners trained on, before
+    its 80/10/10 split) fall in each speed band: where a planner has data to learn from."""
+    from planner.datasets import DEFAULT_SIZES, SAMPLING_MARGINALS, baseline_grid, lhs_scenarios
+
+    if profile == "baseline":
+        X = baseline_grid()
+    else:
+        X = lhs_scenarios(SAMPLING_MARGINALS[profile], DEFAULT_SIZES[profile], seed=0)
+    return np.bincount(speed_band(X[:, 0]), minlength=len(BANDS_KMH) - 1).tolist()
+
+
 def _row(name: str, sx: np.ndarray, driven: Any, best: np.ndarray, a: float, seconds: float,
-         n: int) -> dict[str, Any]:  # fmt: skip
+         band: np.ndarray) -> dict[str, Any]:  # fmt: skip
     err = np.abs(sx - best)
+    exceeds = driven["peak"] > EXCEED * a
     return {
         "policy": name,
-        "exceeds_rate": float((driven["peak"] > EXCEED * a).mean()),
+        "exceeds_rate": float(exceeds.mean()),
+        # None for a band without scenarios (a small run)
+        "exceeds_by_band": [
+            float(exceeds[band == b].mean()) if (band == b).any() else None
+            for b in range(len(BANDS_KMH) - 1)
+        ],  # fmt: skip
         "failed_rate": float((~driven["ok"]).mean()),
         "mean_driven_duration": float(driven["duration"].mean()),
         "mean_driven_peak": float(driven["peak"].mean()),
         "mean_abs_sx_error": float(err.mean()),
         "rmse_sx": float(np.sqrt((err**2).mean())),
-        "seconds_per_10k": seconds * 10_000 / n,
+        "seconds_per_10k": seconds * 10_000 / len(sx),
     }
 
 
@@ -120,7 +150,6 @@ def compare_profile(args: Args, profile: str, X: np.ndarray, models: dict[str, A
 
     a = PROFILE_LIMITS[profile]
     v, lo, hi = X[:, 0], X[:, 1], X[:, 2]
-    n = len(X)
     t0 = time.perf_counter()
     opt = tracked_optimal_sx(v, lo, hi, a, tracking=tracking)
     search_s = time.perf_counter() - t0
@@ -133,13 +162,16 @@ def compare_profile(args: Args, profile: str, X: np.ndarray, models: dict[str, A
     for name, model in models.items():
         if name.removesuffix("-driven") in PROFILE_POLICIES[profile]:
             plans[name] = _timed(lambda m=model: m.plan_batch(X), args.repeat)
+    band = speed_band(v)
     for name, (sx, seconds) in plans.items():
         d = track(v, sx, 3.5, "cubic", tracking)
         driven = {"peak": d.peak_lateral_accel, "ok": d.ok, "duration": d.duration}
-        rows.append(_row(name, sx, driven, best, a, seconds, n))
+        rows.append(_row(name, sx, driven, best, a, seconds, band))
     return {"profile": profile, "a_lim": a, "search_seconds": search_s,
             "search_lane_changes": opt.lane_changes, "scanned": int(opt.scanned.sum()),
-            "feasible_rate": float(opt.feasible.mean()), "rows": rows}  # fmt: skip
+            "feasible_rate": float(opt.feasible.mean()), "rows": rows,
+            "band_scenarios": np.bincount(band, minlength=len(BANDS_KMH) - 1).tolist(),
+            "dataset_rows_by_band": dataset_rows_by_band(profile)}  # fmt: skip
 
 
 def targets(profiles: list[dict[str, Any]]) -> dict[str, Any]:
@@ -166,6 +198,25 @@ def targets(profiles: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def _band_table(p: dict[str, Any]) -> list[str]:
+    """Above the limit + 5 % by speed band, for the optimum and the profile's Benchmarks, with
+    the rows of the dataset they trained on in each band."""
+    bench = BENCHMARKS[p["profile"]]
+    shown = ("tracked optimum", bench, bench + "-driven")
+    bands = [f"{lo}–{hi}" for lo, hi in zip(BANDS_KMH, BANDS_KMH[1:])]
+    lines = [f"Above the limit + 5 % by V_s (km/h), {p['profile']}:", "",
+             "| | " + " | ".join(bands) + " |", "|---|" + "---:|" * len(bands),
+             "| scenarios | " + " | ".join(f"{c:,}" for c in p["band_scenarios"]) + " |",
+             f"| rows of the {p['profile']} dataset | "
+             + " | ".join(f"{c:,}" for c in p["dataset_rows_by_band"]) + " |"]  # fmt: skip
+    for row in p["rows"]:
+        if row["policy"] in shown:
+            cells = " | ".join("—" if x is None else f"{100 * x:.1f} %"
+                               for x in row["exceeds_by_band"])  # fmt: skip
+            lines.append(f"| {row['policy']} | {cells} |")
+    return [*lines, ""]
+
+
 def table(r: dict[str, Any]) -> str:
     """The docs' tables."""
     t = r["tracking"]
@@ -186,7 +237,7 @@ def table(r: dict[str, Any]) -> str:
                 f"{row['mean_abs_sx_error']:.2f} | {row['rmse_sx']:.2f} | "
                 f"{row['seconds_per_10k']:.4g} |"
             )
-        lines.append("")
+        lines += ["", *_band_table(p)]
     tg = r["targets"]
     for row in tg["rows"]:
         lines.append(
@@ -201,35 +252,57 @@ def table(r: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def new_planners(models: str | None, names: list[str]) -> dict[str, Any]:
+    """The new planners, as ``NAME-driven``: the shipped ones, or those in ``models``."""
+    from planner.catalog import DRIVEN_SUFFIX, entry, load, load_pretrained
+
+    if models is None:
+        return {
+            n + DRIVEN_SUFFIX: load_pretrained(n + DRIVEN_SUFFIX)
+            for n in names
+            if entry(n + DRIVEN_SUFFIX).path.is_dir()
+        }
+    found = {}
+    for n in names:
+        for directory in (Path(models) / n, Path(models) / (n + DRIVEN_SUFFIX)):
+            if directory.is_dir():
+                found[n + DRIVEN_SUFFIX] = load(directory)
+                break
+    return found
+
+
 def main(argv: list[str] | None = None) -> int:
     from threadpoolctl import threadpool_limits
 
-    from planner.catalog import load, load_pretrained
+    from planner.catalog import SHIPPED_PLANNERS, load_pretrained
     from planner.datasets import off_grid_scenarios
     from planner.tracking import tracking_settings
+    from planner.training.summary import summary_rows
 
     args = parse(Args, argv, __doc__.split("\n\n")[0])
     if args.json:
         check_output_path("--json", args.json)
     tracking = tracking_settings(args.tracking, args.actuator_lag)
     assert tracking is not None  # (ks or st)
-    names = sorted({n for ps in PROFILE_POLICIES.values() for n in ps})
-    models = {n: load_pretrained(n) for n in names}
-    new_dir = Path(args.models)
-    models |= {f"{n}-driven": load(new_dir / n) for n in names if (new_dir / n).is_dir()}
-    if not any(n.endswith("-driven") for n in models):
+    wanted = {n for p in args.profiles for n in PROFILE_POLICIES[p]}
+    names = [n for n in SHIPPED_PLANNERS if n in wanted]  # in training order
+    new = new_planners(args.models, names)
+    if not new:
+        where = args.models or "planner/pretrained (the shipped -driven planners)"
         print(
-            f"no planner in {new_dir}: train them with lc-planner train --tracking "
-            f"{args.tracking} --actuator-lag {args.actuator_lag:g} --out {new_dir}"
+            f"no planner in {where}: train them with lc-planner train --tracking "
+            f"{args.tracking} --actuator-lag {args.actuator_lag:g} --suffix=-driven --out "
+            f"{args.models or 'planner/pretrained'}"
         )
         return 2
+    models = {n: load_pretrained(n) for n in names} | new
     X = off_grid_scenarios(args.episodes, args.seed)
     started = time.perf_counter()
     with threadpool_limits(limits=1):
         profiles = [compare_profile(args, p, X, models, tracking) for p in args.profiles]
     r = {"episodes": args.episodes, "seed": args.seed, "tracking": tracking,
-         "models": str(new_dir), "profiles": profiles, "targets": targets(profiles),
-         "seconds": time.perf_counter() - started}  # fmt: skip
+         "models": args.models or "shipped", "profiles": profiles, "targets": targets(profiles),
+         "training": summary_rows(new), "seconds": time.perf_counter() - started}  # fmt: skip
     print(table(r))
     if args.json:
         write_json({"args": asdict(args), "date": datetime.now(timezone.utc).isoformat(),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,8 @@ from planner.tracking import TRACKING_MODELS, checked_lag, tracking_settings
 from planner.training.config import DataSpec, TrainConfig
 
 DEFAULT_OUT = "models"
+SUFFIX = re.compile(r"[A-Za-z0-9._-]{0,40}")
+"""What ``--suffix`` may be: it becomes part of directory names."""
 LABEL_ROWS = ("personal", "personal+baseline")
 _RESIDUAL = " ".join(map(str, TrainConfig.residual_hidden))
 
@@ -36,7 +39,9 @@ class Args:
 
     Attributes:
         models: the shipped planners to train (:data:`planner.catalog.SHIPPED_PLANNERS`).
-        out: directory the models are written to, one ``OUT/<name>/`` each.
+        out: directory the models are written to, one ``OUT/<name><suffix>/`` each.
+        suffix: appended to every model's name and directory (``"-driven"`` for the shipped
+            planners of the driven lane change); empty by default.
         figures: directory for the Fig. 3 analogue PNGs (None: no figures).
         seed, data_seed, split_seed: network/batch, LHS dataset and 80/10/10 split seeds.
         n_comfort, n_mobility, n_baseline: dataset rows (None: the paper's).
@@ -61,6 +66,13 @@ class Args:
         metavar="NAME",
     )
     out: str = arg(DEFAULT_OUT, "output directory")
+    suffix: str = arg(
+        "",
+        "append SUFFIX to every model's name and directory, e.g. --suffix=-driven (a value "
+        "that starts with '-' needs the '=')",
+        metavar="SUFFIX",
+        show_default=False,
+    )
     figures: str | None = arg(None, "directory for the Fig. 3 analogue PNGs")
     seed: int = arg(0, "network/batch seed")
     data_seed: int = arg(0, "LHS dataset seed")
@@ -123,6 +135,11 @@ class Args:
         for name in models:
             require_choice("--models", name, MODEL_NAMES)
         object.__setattr__(self, "models", models)
+        if not isinstance(self.suffix, str) or not SUFFIX.fullmatch(self.suffix):
+            raise ValueError(
+                f"--suffix: letters, digits, '-', '_' and '.' only (at most 40), got "
+                f"{self.suffix!r}"
+            )
         require_int("--seed", self.seed, minimum=0)  # as DataSpec checks --data-seed
         require_choice("--label-rows", self.label_rows, LABEL_ROWS)
         require_choice("--family", self.family, tuple(FAMILIES))
@@ -212,7 +229,8 @@ def _train(args: Args) -> int:
     # Every output is checked before the minutes of training, not after.
     out = Path(args.out)
     for name in args.models:
-        claim_output("--out", out / name, "dir", "planner")  # held until the command ends
+        # held until the command ends
+        claim_output("--out", out / (name + args.suffix), "dir", "planner")
     if args.figures is not None:
         claim_output("--figures", Path(args.figures) / "fig3.png", "file")
     start = time.perf_counter()
@@ -227,9 +245,11 @@ def _train(args: Args) -> int:
     )
     wall = time.perf_counter() - start
     seeds = {"seed": args.seed, "data_seed": args.data_seed, "split_seed": args.split_seed}
+    models = {name + args.suffix: planner for name, planner in models.items()}
     for name, planner in models.items():
-        if not (name == STAGE1 and args.stage1 is not None):
+        if not (name == STAGE1 + args.suffix and args.stage1 is not None):
             # A reused stage 1 keeps the provenance it came with: it was not trained here.
+            _rename(planner, args)
             planner.metadata["reproduce"] = _reproduce_command(args, name)
             planner.metadata["provenance"] = provenance(
                 planner.metadata["reproduce"], seeds, args.threads
@@ -247,9 +267,22 @@ def _train(args: Args) -> int:
     return 0
 
 
+def _rename(planner: Any, args: Args) -> None:
+    """Append ``--suffix`` to the name a model trained here records, and to its stage 1's when
+    that was trained here too (a reused ``--stage1`` keeps its own name)."""
+    if not args.suffix:
+        return
+    planner.metadata["name"] += args.suffix
+    base = planner.metadata.get("base")
+    if isinstance(base, dict) and args.stage1 is None:
+        base["name"] += args.suffix
+
+
 def _reproduce_command(args: Args, name: str) -> str:
-    """The command that trains model ``name`` again as ``args`` did (its provenance)."""
-    parts = ["lc-planner", "train", "--models", name, "--seed", str(args.seed)]
+    """The command that trains model ``name`` (with ``--suffix``) again as ``args`` did (its
+    provenance)."""
+    model = name.removesuffix(args.suffix) if args.suffix else name
+    parts = ["lc-planner", "train", "--models", model, "--seed", str(args.seed)]
     parts += ["--data-seed", str(args.data_seed), "--split-seed", str(args.split_seed)]
     parts += ["--threads", str(args.threads)]
     if args.stage1 is not None:
@@ -264,6 +297,8 @@ def _reproduce_command(args: Args, name: str) -> str:
         parts += ["--family", args.family]
     if args.tracking != "none":
         parts += ["--tracking", args.tracking, "--actuator-lag", repr(args.actuator_lag)]
+    if args.suffix:
+        parts.append(f"--suffix={args.suffix}")
     for flag in ("max_epochs", "patience", "huber_delta", "n_comfort", "n_mobility", "n_baseline"):
         v = getattr(args, flag)
         if v is not None:
