@@ -304,7 +304,26 @@ def load_pretrained(name: str) -> Policy:
             f"pretrained model {name!r} is not installed at {str(e.path)!r}; reproduce it with "
             f"`{e.reproduce}`"
         )
-    return load(e.path)
+    model = load(e.path)
+    if e.kind != "sb3":
+        _check_labels(e, getattr(model, "metadata", {}))
+    return model
+
+
+def _check_labels(e: CatalogEntry, metadata: Any) -> None:
+    """Refuse a shipped planner whose artifact was labelled otherwise than its entry says (a
+    ``-driven`` directory overwritten by a planned-curve model, or one for another vehicle)."""
+    source = metadata.get("source") if isinstance(metadata, dict) else None
+    tracking = source.get("tracking") if isinstance(source, dict) else None
+    recorded: tuple[Any, Any] = ("none", 0.0)
+    if tracking is not None:
+        recorded = (tracking.get("model"), (tracking.get("controller") or {}).get("actuator_lag"))
+    if recorded != (e.tracking, e.actuator_lag):
+        raise ValueError(
+            f"pretrained model {e.name!r} at {str(e.path)!r} was trained for tracking "
+            f"{recorded[0]!r} with a {recorded[1]} s steering lag, not {e.tracking!r} with "
+            f"{e.actuator_lag:g} s as the catalog says; reproduce it with `{e.reproduce}`"
+        )
 
 
 _ARTIFACT_FILES = ("planner.json", "agent.json", "policy.safetensors", "model.zip")

@@ -264,7 +264,8 @@ FLAG_RANGES: tuple[FlagRange, ...] = (
     # --- the study, rendering, the harness ---
     FlagRange(("benchmark",), ("--workers", "--worker-threads"), 1, MAX_WORKERS, "",
               _THREADS_WHY, "planner.evaluation.config.MAX_WORKERS"),
-    FlagRange(("benchmark", "datasets", "train"), ("--actuator-lag",), 0.0, MAX_ACTUATOR_LAG, "s",
+    FlagRange(("benchmark", "datasets", "render", "train"), ("--actuator-lag",), 0.0,
+              MAX_ACTUATOR_LAG, "s",
               "a first-order steering lag of a second is far slower than any power steering; "
               "the tracking controller refuses more (only with --tracking ks or st)",
               "planner.tracking.MAX_ACTUATOR_LAG"),

@@ -54,6 +54,32 @@ def test_a_driven_planner_records_the_vehicle_its_catalog_entry_names(name):
         assert flag in e.reproduce and flag in p.metadata["reproduce"], flag
 
 
+def test_a_shipped_name_whose_artifact_was_labelled_otherwise_is_refused(tmp_path, monkeypatch):
+    import shutil
+
+    # A planned-curve benchmark-1 where benchmark-1-driven should be, and the other way round.
+    shutil.copytree(catalog.PRETRAINED_DIR / "benchmark-1", tmp_path / "benchmark-1-driven")
+    shutil.copytree(catalog.PRETRAINED_DIR / "benchmark-1-driven", tmp_path / "benchmark-1")
+    monkeypatch.setattr(catalog, "PRETRAINED_DIR", tmp_path)
+    with pytest.raises(ValueError, match="trained for tracking 'none' .* not 'st' with 0.1 s"):
+        planner.load_pretrained("benchmark-1-driven")
+    with pytest.raises(ValueError, match="trained for tracking 'st' .* not 'none'"):
+        planner.load_pretrained("benchmark-1")
+    assert planner.load(tmp_path / "benchmark-1").name == "benchmark-1-driven"  # by path: as is
+
+
+def test_the_study_notes_a_driven_planner_scored_on_another_vehicle():
+    from planner.cli.benchmark import _driven_notes
+    from planner.evaluation.config import StudyArgs
+
+    policies = ("benchmark-1", "benchmark-2-driven@baseline")
+    (note,) = _driven_notes(StudyArgs(policies=policies))
+    assert note.startswith("benchmark-2-driven plans for the lane change driven on ST")
+    assert "--tracking st --actuator-lag 0.1" in note
+    assert _driven_notes(StudyArgs(policies=policies, tracking="st", actuator_lag=0.1)) == []
+    assert len(_driven_notes(StudyArgs(policies=policies, tracking="st"))) == 1
+
+
 def planner_profiles():
     from lc_env.profiles import PROFILES
 

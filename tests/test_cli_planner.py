@@ -66,6 +66,21 @@ def test_train_refuses_a_suffix_that_is_no_directory_name(suffix, capsys):
     assert "--suffix: letters, digits" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--models", "planner-pcomf", "--suffix=-plus"],  # another model's name
+        ["--models", "benchmark-1", "--suffix=-driven"],  # planned labels
+        ["--models", "benchmark-1", "--suffix=-driven", "--tracking", "st"],  # no lag
+        ["--suffix=-driven", "--tracking", "ks", "--actuator-lag", "0.1"],  # another vehicle
+    ],
+)
+def test_train_refuses_a_suffix_that_would_pass_for_another_shipped_model(argv, capsys):
+    assert main(["train", *argv, "--out", "unused"]) == 2
+    err = capsys.readouterr().err
+    assert "is a shipped model trained otherwise" in err and len(err.strip().splitlines()) == 1
+
+
 @pytest.mark.slow
 def test_train_reuses_a_stage1_bit_for_bit(trained, tmp_path, capsys):
     out, _ = trained

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 import planner
 from lc_env.scoring import score_one
 from lc_env.vector import make_vector_env
-from planner.catalog import SHIPPED_PLANNERS
+from planner.catalog import SHIPPED_DRIVEN, SHIPPED_PLANNERS
 from planner.cli import main
 
 # ±1e-300 to ±1e308, subnormals, ±0.0, values near and inside the bounds, and huge ints.
@@ -48,7 +48,7 @@ def _finite_or_refused(call):
 
 
 @SETTINGS
-@given(name=st.sampled_from(SHIPPED_PLANNERS), v=EXTREME, lo=EXTREME, hi=EXTREME)
+@given(name=st.sampled_from(SHIPPED_PLANNERS + SHIPPED_DRIVEN), v=EXTREME, lo=EXTREME, hi=EXTREME)
 def test_plan_gives_a_finite_answer_or_a_clean_refusal(name, v, lo, hi):
     sx = _finite_or_refused(lambda: _planner(name).plan(v, lo, hi))
     if sx is not None:
@@ -57,7 +57,7 @@ def test_plan_gives_a_finite_answer_or_a_clean_refusal(name, v, lo, hi):
 
 @SETTINGS
 @given(
-    name=st.sampled_from(SHIPPED_PLANNERS),
+    name=st.sampled_from(SHIPPED_PLANNERS + SHIPPED_DRIVEN),
     rows=st.lists(st.tuples(EXTREME, EXTREME, EXTREME), min_size=1, max_size=5),
 )
 def test_plan_batch_gives_finite_answers_or_a_clean_refusal(name, rows):
@@ -161,7 +161,7 @@ def _corners():
     ]
 
 
-@pytest.mark.parametrize("name", SHIPPED_PLANNERS)
+@pytest.mark.parametrize("name", SHIPPED_PLANNERS + SHIPPED_DRIVEN)
 def test_every_corner_of_the_bounds_gives_a_finite_plan_without_a_warning(name):
     p = _planner(name)
     corners = _corners()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import planner
-from planner.catalog import SHIPPED_PLANNERS
+from planner.catalog import SHIPPED_DRIVEN, SHIPPED_PLANNERS
 from planner.datasets import off_grid_scenarios
 from planner.inference import compiled
 from planner.oracle import exhaustive_search
@@ -35,7 +35,7 @@ def inputs():
     return off_grid_scenarios(20_000, 0)
 
 
-@pytest.mark.parametrize("name", SHIPPED_PLANNERS)
+@pytest.mark.parametrize("name", SHIPPED_PLANNERS + SHIPPED_DRIVEN)
 def test_batches_equal_the_reference_path_to_round_off(name, inputs):
     p = planner.load_pretrained(name)
     ref, head = _reference(p, inputs)

@@ -127,6 +127,11 @@ def test_cli_render_writes_a_gif(tmp_path, capsys):
         (["--policy", "no-such-policy"], "--policy"),
         (["--seed", "-1"], "--seed"),
         (["--fps", "0"], "--fps"),
+        (["--actuator-lag", "0.1"], "--actuator-lag 0.1 needs --tracking"),
+        (
+            ["--tracking", "st", "--actuator-lag", "2"],
+            "--actuator-lag must be a number in [0, 1] s",
+        ),
         (["--out-suffix"], "--out must name a .gif"),
     ],
 )

@@ -29,9 +29,8 @@ BACKGROUND = {
                                              "oracle-comfort", "benchmark-1"]),
     "test_driven_optimum": ("driven_optimum", ["--speeds", "40", "--settings", "st-lag-0.1",
                                                "--scan-step", "2"]),
-    "test_driven_planners": ("driven_planners", ["--models", "planner/pretrained", "--episodes",
-                                                 "10", "--repeat", "1", "--profiles",
-                                                 "mobility"]),
+    "test_driven_planners": ("driven_planners", ["--episodes", "10", "--repeat", "1",
+                                                 "--profiles", "mobility"]),
     "test_driven_study": ("driven_study", ["--episodes", "40", "--lags", "0.1", "--policies",
                                            "oracle-baseline", "benchmark-1", "always-shortest"]),
 }  # fmt: skip
@@ -469,6 +468,24 @@ def test_artifact_provenance_lists_every_shipped_model(tmp_path, capsys):
     assert "'nope' is not a shipped model" in capsys.readouterr().err
 
 
+def test_driven_planners_refuse_planners_of_other_labels(tmp_path):
+    import shutil
+
+    from planner.catalog import PRETRAINED_DIR
+    from planner.tracking import tracking_settings
+
+    module = load_script("driven_planners")
+    st = tracking_settings("st", 0.1)
+    # NAME-driven first: the shipped directory gives the driven twin, as driven as it says.
+    found = module.new_planners(str(PRETRAINED_DIR), ["benchmark-3"], st)
+    assert found["benchmark-3-driven"].name == "benchmark-3-driven"
+    with pytest.raises(ValueError, match="benchmark-3-driven .* not as --tracking"):
+        module.new_planners(str(PRETRAINED_DIR), ["benchmark-3"], tracking_settings("st", 0.0))
+    shutil.copytree(PRETRAINED_DIR / "benchmark-3", tmp_path / "benchmark-3")  # planned labels
+    with pytest.raises(ValueError, match=r"\(benchmark-3\) was trained on labels driven as None"):
+        module.new_planners(str(tmp_path), ["benchmark-3"], st)
+
+
 def test_driven_study(_background, tmp_path):
     module = load_script("driven_study")
     doc = _background_result(_background, "test_driven_study")
@@ -514,20 +531,17 @@ def test_driven_optimum(_background):
 
 
 def test_driven_planners(_background):
-    # The shipped planners stand in for new ones (--models planner/pretrained): each "-driven"
-    # row must then be its twin's, and the yardstick's own row exact.
+    # The shipped driven planners against their planned twins, the closed form and the optimum.
     module = load_script("driven_planners")
     r = _background_result(_background, "test_driven_planners")["results"]
-    assert [p["profile"] for p in r["profiles"]] == ["mobility"]
+    assert [p["profile"] for p in r["profiles"]] == ["mobility"] and r["models"] == "shipped"
     for p in r["profiles"]:
         rows = {row["policy"]: row for row in p["rows"]}
         assert rows["tracked optimum"]["mean_abs_sx_error"] == 0.0
         # Driven again, the optimum exceeds its limit only where nothing in range meets it.
         assert rows["tracked optimum"]["exceeds_rate"] <= 1.0 - p["feasible_rate"] + 1e-12
         for name in module.PROFILE_POLICIES[p["profile"]]:
-            twin, new = rows[name], rows[name + "-driven"]
-            for key in ("exceeds_rate", "mean_abs_sx_error", "mean_driven_duration"):
-                assert twin[key] == new[key], (name, key)
+            assert {name, name + "-driven"} <= rows.keys()
     assert [t["policy"] for t in r["targets"]["rows"]] == ["benchmark-3-driven"]
     assert "| tracked optimum |" in module.table(r)
     for p in r["profiles"]:

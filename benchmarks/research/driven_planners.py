@@ -252,22 +252,29 @@ def table(r: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def new_planners(models: str | None, names: list[str]) -> dict[str, Any]:
-    """The new planners, as ``NAME-driven``: the shipped ones, or those in ``models``."""
+def new_planners(models: str | None, names: list[str], tracking: dict[str, Any]) -> dict[str, Any]:
+    """The new planners, as ``NAME-driven``: the shipped ones, or those in ``models``
+    (``NAME-driven``, else ``NAME``). A ``ValueError`` for one whose labels were not driven as
+    ``tracking`` says: it would be scored against another optimum than it learnt."""
     from planner.catalog import DRIVEN_SUFFIX, entry, load, load_pretrained
 
-    if models is None:
-        return {
-            n + DRIVEN_SUFFIX: load_pretrained(n + DRIVEN_SUFFIX)
-            for n in names
-            if entry(n + DRIVEN_SUFFIX).path.is_dir()
-        }
     found = {}
     for n in names:
-        for directory in (Path(models) / n, Path(models) / (n + DRIVEN_SUFFIX)):
+        if models is None:
+            if entry(n + DRIVEN_SUFFIX).path.is_dir():
+                found[n + DRIVEN_SUFFIX] = load_pretrained(n + DRIVEN_SUFFIX)
+            continue
+        for directory in (Path(models) / (n + DRIVEN_SUFFIX), Path(models) / n):
             if directory.is_dir():
                 found[n + DRIVEN_SUFFIX] = load(directory)
                 break
+    for name, model in found.items():
+        recorded = model.metadata.get("source", {}).get("tracking")
+        if recorded != tracking:
+            raise ValueError(
+                f"{name} ({model.name}) was trained on labels driven as {recorded}, not as "
+                f"--tracking and --actuator-lag say ({tracking})"
+            )
     return found
 
 
@@ -286,7 +293,11 @@ def main(argv: list[str] | None = None) -> int:
     assert tracking is not None  # (ks or st)
     wanted = {n for p in args.profiles for n in PROFILE_POLICIES[p]}
     names = [n for n in SHIPPED_PLANNERS if n in wanted]  # in training order
-    new = new_planners(args.models, names)
+    try:
+        new = new_planners(args.models, names, tracking)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     if not new:
         where = args.models or "planner/pretrained (the shipped -driven planners)"
         print(

@@ -42,6 +42,8 @@ def run(ns: argparse.Namespace) -> int:
     from planner.io import claim_output
 
     study = from_namespace(Args, ns)
+    for note in _driven_notes(study):
+        print(f"note: {note}", file=sys.stderr)
     claim_output("--out", study.out, "dir", "benchmark")  # held until the command ends
     existed = os.path.lexists(study.out)
     try:
@@ -59,3 +61,28 @@ def run(ns: argparse.Namespace) -> int:
         + f") in {result.wall_time:.1f} s"
     )
     return 0
+
+
+def _driven_notes(study: StudyArgs) -> list[str]:
+    """A line for each shipped driven planner scored on another vehicle than it was trained
+    for: it still runs, but its S_x is that vehicle's optimum, not this study's."""
+    from planner.catalog import SHIPPED
+
+    notes = []
+    for spec in study.policies:
+        e = SHIPPED.get(spec.partition("@")[0])
+        if (
+            e is not None
+            and e.driven
+            and (e.tracking, e.actuator_lag)
+            != (
+                study.tracking,
+                study.actuator_lag,
+            )
+        ):
+            notes.append(
+                f"{e.name} plans for the lane change driven on {e.tracking.upper()} with a "
+                f"{e.actuator_lag:g} s steering lag; add --tracking {e.tracking} --actuator-lag "
+                f"{e.actuator_lag:g} to score it on that vehicle"
+            )
+    return notes

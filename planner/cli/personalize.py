@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -323,7 +324,18 @@ def run(ns: argparse.Namespace) -> int:
     config, reading = args.personalize_config(), args.reading()
     gate_config, train_config = _gate_config(args), args.train_config()
     # The one resolver (name or artifact directory), told by its flag before any record is read.
-    resolve_planner(args.base, "--base")
+    base = resolve_planner(args.base, "--base")
+    tracking = (base.metadata.get("baseline_source") or base.metadata.get("source") or {}).get(
+        "tracking"
+    )
+    if tracking:
+        # Its baseline rows are relabelled by driving them: a minute of silence otherwise.
+        print(
+            f"note: {base.name}'s baseline data is labelled by the optimum of the lane change "
+            f"driven on {tracking['model'].upper()}: regenerating it for the gate takes tens of "
+            "seconds",
+            file=sys.stderr,
+        )
     claim_output("--out", args.out, "dir", "personalize")  # held until the command ends
     assert args.data is not None and args.out is not None  # required; Args checked them
     res = personalize_from_records(

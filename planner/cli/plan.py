@@ -99,8 +99,9 @@ def run(ns: argparse.Namespace) -> int:
         f"scenario: V_s = {args.speed_kmh:.2f} km/h ({speed:.3f} m/s), "
         f"S_x in [{args.sx_min:.2f}, {args.sx_max:.2f}] m, S_y = {args.lane_width:.2f} m"
     )
-    print(f"{'policy':<18}{'a_lim m/s2':>11}{'S_x m':>10}{'T s':>8}{'peak |a_y| m/s2':>17}  note")
+    w = max(18, *(len(r.policy) + 1 for r in rows))
+    print(f"{'policy':<{w}}{'a_lim m/s2':>11}{'S_x m':>10}{'T s':>8}{'peak |a_y| m/s2':>17}  note")
     for r in rows:
         limit = "-" if r.a_lim is None else f"{r.a_lim:.3f}"
-        print(f"{r.policy:<18}{limit:>11}{r.sx:>10.2f}{r.duration:>8.3f}{r.peak:>17.3f}  {r.note}")
+        print(f"{r.policy:<{w}}{limit:>11}{r.sx:>10.2f}{r.duration:>8.3f}{r.peak:>17.3f}  {r.note}")
     return 0

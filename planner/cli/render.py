@@ -9,6 +9,7 @@ from pathlib import Path
 from lc_env.constants import DEFAULT_LANE_WIDTH
 from lc_env.validation import require_choice, require_int, require_positive
 from planner.arguments import add_arguments, arg, from_namespace
+from planner.tracking import checked_lag, tracking_settings
 
 TRACKING = ("none", "ks", "st")
 """``--tracking`` values: no tracking, or the kinematic or dynamic single-track model
@@ -30,6 +31,7 @@ class Args:
         tracking: ``"none"`` (the ego is placed on the planned curve) or the vehicle model the
             lane change is driven on by the tracking controller, ``"ks"`` or ``"st"``
             (``LaneChange-v0``'s ``tracking=``); the GIF then draws the driven path too.
+        actuator_lag: first-order steering lag of that vehicle, s (0 with ``"none"``).
     """
 
     policy: str = arg(
@@ -50,6 +52,7 @@ class Args:
         "tracking controller, and draw the driven path beside the plan",
         choices=TRACKING,
     )
+    actuator_lag: float = arg(0.0, "first-order steering lag of the tracked vehicle, s")
 
     def __post_init__(self) -> None:
         if not isinstance(self.out, str) or Path(self.out).suffix.lower() != ".gif":
@@ -60,6 +63,7 @@ class Args:
             raise ValueError(f"--fps must be in [1, 100], got {self.fps!r}")
         require_positive("--lane-width", self.lane_width)
         require_choice("--tracking", self.tracking, TRACKING)
+        object.__setattr__(self, "actuator_lag", checked_lag(self.tracking, self.actuator_lag))
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -89,7 +93,10 @@ def run(ns: argparse.Namespace) -> int:
     out = claim_output("--out", args.out, "file")  # held until the command ends
     try:
         episode = closed_loop_episode(
-            args.policy, args.seed, args.lane_width, tracking=args.tracking
+            args.policy,
+            args.seed,
+            args.lane_width,
+            tracking=tracking_settings(args.tracking, args.actuator_lag),
         )
     except LookupError as exc:  # a shipped model that is not installed
         raise CommandError(str(exc)) from None
@@ -98,7 +105,9 @@ def run(ns: argparse.Namespace) -> int:
     driven = ""
     if "driven_peak_lateral_accel" in d:
         driven = (
-            f"; driven on {args.tracking.upper()}: T {d['driven_duration']:.2f} s, peak |a_y| "
+            f"; driven on {args.tracking.upper()}"
+            + (f" (steering lag {args.actuator_lag:g} s)" if args.actuator_lag else "")
+            + f": T {d['driven_duration']:.2f} s, peak |a_y| "
             f"{d['driven_peak_lateral_accel']:.3f} m/s² "
             f"({'meets' if d['driven_meets_limit'] else 'exceeds'} the limit), max tracking "
             f"error {d['max_lateral_tracking_error']:.3f} m"

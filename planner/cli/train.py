@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import re
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -144,6 +145,8 @@ class Args:
         require_choice("--label-rows", self.label_rows, LABEL_ROWS)
         require_choice("--family", self.family, tuple(FAMILIES))
         object.__setattr__(self, "actuator_lag", checked_lag(self.tracking, self.actuator_lag))
+        for name in models:
+            _check_shipped_name(name, self)
         require_int("--workers", self.workers, minimum=1, maximum=MAX_LABEL_WORKERS)
 
     def train_config(self) -> TrainConfig:
@@ -179,7 +182,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Train planner-pcomf, planner-pmobi (the paper's, linear P head), their -plus "
             "variants (residual P head) and benchmark-1..3, or some of them, at the paper's "
             "settings; print RMSE/MAE per head, tau, epochs and wall time, and write each model "
-            "to OUT/<name>/. Stage 1 (backbone + B head on the baseline grid) is trained once "
+            "to OUT/<name><suffix>/. Stage 1 (backbone + B head on the baseline grid) is trained once "
             "(or reused with --stage1) and is Benchmark 1; every gated planner personalises it."
         ),
     )
@@ -233,6 +236,14 @@ def _train(args: Args) -> int:
         claim_output("--out", out / (name + args.suffix), "dir", "planner")
     if args.figures is not None:
         claim_output("--figures", Path(args.figures) / "fig3.png", "file")
+    if data.tracking is not None and args.progress:
+        # The labels come first, with no bar of their own: say why nothing moves for minutes.
+        print(
+            f"labelling the data by the driven lane change's optimum ({args.tracking}, steering "
+            f"lag {args.actuator_lag:g} s, {args.workers} worker(s)): minutes at the paper's "
+            "sizes",
+            file=sys.stderr,
+        )
     start = time.perf_counter()
     models = train_models(
         args.models,
@@ -265,6 +276,33 @@ def _train(args: Args) -> int:
                 plot_training(planner, data.splits("baseline")[1], data.splits(personal)[1], path)
                 print(f"figure -> {path}")
     return 0
+
+
+def _check_shipped_name(name: str, args: Args) -> None:
+    """Refuse a ``--suffix`` that names another shipped model than the one these flags train:
+    ``--suffix=-plus`` on ``planner-pcomf``, or a ``-driven`` name trained for another vehicle
+    or lag than its catalog entry says (its artifact would pass for the shipped one)."""
+    from planner.catalog import DRIVEN_SUFFIX, SHIPPED
+
+    e = SHIPPED.get(name + args.suffix)
+    if not args.suffix or e is None:
+        return
+    same = (
+        e.driven
+        and e.name == name + DRIVEN_SUFFIX
+        and (e.tracking, e.actuator_lag) == (args.tracking, args.actuator_lag)
+    )
+    if not same:
+        if e.driven:
+            twin = e.name.removesuffix(DRIVEN_SUFFIX)
+            how = f"`lc-planner train --models {twin} --tracking {e.tracking} --actuator-lag "
+            how += f"{e.actuator_lag:g}`"
+        else:
+            how = e.description
+        raise ValueError(
+            f"--suffix: {name}{args.suffix} is a shipped model trained otherwise ({how}); pick "
+            "another suffix"
+        )
 
 
 def _rename(planner: Any, args: Args) -> None:
