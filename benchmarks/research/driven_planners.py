@@ -7,9 +7,10 @@ against today's, the planned curve's closed form and the tracked optimum itself,
 The first line is the documented run, on the shipped driven planners (``benchmark-1-driven``
 and the rest of :data:`planner.catalog.SHIPPED_DRIVEN`, which ``lc-planner train --tracking st
 --actuator-lag 0.1 --workers 2 --suffix=-driven --out planner/pretrained`` trains in about
-sixteen minutes). ``--models DIR`` compares others: ``DIR/NAME`` as ``lc-planner train --out
-DIR`` writes them, or ``DIR/NAME-driven`` where that is absent. It times things: run it on an
-otherwise idle machine.
+thirteen minutes). ``--models DIR`` compares others: ``DIR/NAME-driven`` (``lc-planner train
+--suffix=-driven --out DIR``), else ``DIR/NAME`` (the same without ``--suffix``); a planner
+whose labels were not driven as ``--tracking`` and ``--actuator-lag`` say is refused. It times
+things: run it on an otherwise idle machine.
 
 On ``--episodes`` fresh scenarios (:func:`planner.datasets.off_grid_scenarios`, seed
 ``--seed``: V_s uniform on 20–120 km/h, an ordered pair uniform on [5, 250] m, none on the

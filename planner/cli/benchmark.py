@@ -68,18 +68,11 @@ def _driven_notes(study: StudyArgs) -> list[str]:
     for: it still runs, but its S_x is that vehicle's optimum, not this study's."""
     from planner.catalog import SHIPPED
 
+    scored_on = (study.tracking, study.actuator_lag)
     notes = []
     for spec in study.policies:
         e = SHIPPED.get(spec.partition("@")[0])
-        if (
-            e is not None
-            and e.driven
-            and (e.tracking, e.actuator_lag)
-            != (
-                study.tracking,
-                study.actuator_lag,
-            )
-        ):
+        if e is not None and e.driven and (e.tracking, e.actuator_lag) != scored_on:
             notes.append(
                 f"{e.name} plans for the lane change driven on {e.tracking.upper()} with a "
                 f"{e.actuator_lag:g} s steering lag; add --tracking {e.tracking} --actuator-lag "

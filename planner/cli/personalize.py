@@ -329,7 +329,7 @@ def run(ns: argparse.Namespace) -> int:
         "tracking"
     )
     if tracking:
-        # Its baseline rows are relabelled by driving them: a minute of silence otherwise.
+        # Its baseline rows are relabelled by driving them: silence otherwise.
         print(
             f"note: {base.name}'s baseline data is labelled by the optimum of the lane change "
             f"driven on {tracking['model'].upper()}: regenerating it for the gate takes tens of "

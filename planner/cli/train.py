@@ -182,8 +182,9 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Train planner-pcomf, planner-pmobi (the paper's, linear P head), their -plus "
             "variants (residual P head) and benchmark-1..3, or some of them, at the paper's "
             "settings; print RMSE/MAE per head, tau, epochs and wall time, and write each model "
-            "to OUT/<name><suffix>/. Stage 1 (backbone + B head on the baseline grid) is trained once "
-            "(or reused with --stage1) and is Benchmark 1; every gated planner personalises it."
+            "to OUT/<name><suffix>/. Stage 1 (backbone + B head on the baseline grid) is trained "
+            "once (or reused with --stage1) and is Benchmark 1; every gated planner personalises "
+            "it."
         ),
     )
     add_arguments(p, Args)
