@@ -73,15 +73,6 @@ def test_a_killed_study_leaves_the_previous_result_and_no_strays(tmp_path, sig):
         else:
             time.sleep(rng.uniform(0.1, 1.0))
         proc.send_signal(sig)
-        # CPython drops a KeyboardInterrupt raised inside a finalizer ("Exception ignored in"):
-        # a SIGINT that lands there while the study starts is lost, and a user presses Ctrl-C
-        # again. Seen once in CI (the study then ran to the end); so do the same, twice at most.
-        for _ in range(2 if sig == signal.SIGINT and phase == "starting" else 0):
-            try:
-                proc.wait(timeout=1.0)
-                break
-            except subprocess.TimeoutExpired:
-                proc.send_signal(sig)
         proc.wait(timeout=60)
         assert proc.returncode != 0, phase  # it was stopped before it finished
         assert _intact(out) == before, phase  # the old result, whole: never broken or absent
