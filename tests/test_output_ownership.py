@@ -47,6 +47,13 @@ def test_cli_module_runs():  # the kill tests start the CLI as `python -m planne
     assert r.returncode == 0 and "benchmark" in r.stdout
 
 
+def _sigint_default() -> None:
+    """In the child: SIGINT back to its default. Under a background job (``cmd &`` in a
+    script, as some CI runners start the suite) every child inherits it ignored (POSIX), and
+    Python then never raises KeyboardInterrupt: the study would run to its end."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _temporary(parent: Path, name: str) -> bool:
     return any(p.name.startswith(f".{name}.lc-tmp-") for p in parent.iterdir())
 
@@ -63,7 +70,7 @@ def test_a_killed_study_leaves_the_previous_result_and_no_strays(tmp_path, sig):
     rng = random.Random(int(sig))
     for phase in ("starting", "computing"):
         proc = subprocess.Popen(_benchmark(out, 400_000), stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL)  # fmt: skip
+                                stderr=subprocess.DEVNULL, preexec_fn=_sigint_default)  # fmt: skip
         if phase == "computing":
             deadline = time.monotonic() + 60
             while not _temporary(tmp_path, "D") and time.monotonic() < deadline:

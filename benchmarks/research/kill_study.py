@@ -79,8 +79,12 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         for i in range(args.kills):
             before = (out / "run.json").read_text()
+            # SIGINT at its default in the child: under a background job it inherits it
+            # ignored (POSIX), and a SIGINT would then not stop the study.
             proc = subprocess.Popen(_command(out, args.episodes), stdout=subprocess.DEVNULL,
-                                    stderr=subprocess.DEVNULL)  # fmt: skip
+                                    stderr=subprocess.DEVNULL,
+                                    preexec_fn=lambda: signal.signal(signal.SIGINT,
+                                                                     signal.SIG_DFL))  # fmt: skip
             time.sleep(rng.uniform(*args.delay))
             proc.send_signal(sig)
             proc.wait(timeout=120)
