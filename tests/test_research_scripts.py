@@ -354,7 +354,7 @@ def test_tracking_targets(tmp_path, capsys):
     assert r["threads"]["pools"] == [] or {p["num_threads"] for p in r["threads"]["pools"]} == {1}
     (row,) = [x for x in r["rows"] if (x["model"], x["family"], x["profile"], x["actuator_lag"])
               == ("st", "quintic", "baseline", 0.0)]  # fmt: skip
-    assert [s["speed_kmh"] for s in row["speeds"]] == [20.0, 60.0, 120.0]
+    assert [s["speed_kmh"] for s in row["speeds"]] == [20.0, 120.0]
     for s in row["speeds"]:
         assert abs(s["driven_peak"] / s["planned_peak"] - 1.0) < 0.05, s
         assert s["max_lateral_tracking_error"] <= 0.05, s

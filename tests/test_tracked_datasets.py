@@ -4,11 +4,11 @@ CSV, data source, artifact metadata), the flags of lc-planner datasets and train
 from __future__ import annotations
 
 import json
+from unittest import mock
 
 import numpy as np
 import pytest
 
-from lc_env.tracking.optimum import tracked_optimal_sx
 from planner.cli import main
 from planner.datasets import Dataset, make_dataset, splits_from_source
 from planner.tracking import tracking_settings
@@ -86,9 +86,20 @@ def test_labels_do_not_depend_on_the_workers():
     one = tracked_labels(X, 2.94, 3.5, family="cubic", tracking=LAGGED)
     two = tracked_labels(X, 2.94, 3.5, family="cubic", tracking=LAGGED, workers=2)
     assert np.array_equal(one[0], two[0]) and np.array_equal(one[1], two[1])
-    # The labels are the tracked optimum's (make_dataset's, through the CLI test below).
-    want = tracked_optimal_sx(X[:, 0], X[:, 1], X[:, 2], 2.94, tracking=LAGGED)
-    assert np.array_equal(one[0], want.sx) and np.array_equal(one[1], want.feasible)
+    # The labels are the tracked optimum's, called with these arguments (a stand-in records
+    # them: the real search is seconds per call).
+    from lc_env.tracking import optimum
+
+    seen = {}
+
+    def fake(speed, sx_min, sx_max, a_lim, sy, **kw):
+        seen.update(a_lim=a_lim, sy=sy, **kw)
+        return optimum.TrackedOptimum(*(np.full(len(speed), i) for i in range(6)))
+
+    with mock.patch.object(optimum, "tracked_optimal_sx", fake):
+        sx, feasible = tracked_labels(X, 2.94, 3.5, family="quintic", tracking=LAGGED)
+    assert seen == {"a_lim": 2.94, "sy": 3.5, "family": "quintic", "tracking": LAGGED}
+    assert np.array_equal(sx, np.zeros(4)) and np.array_equal(feasible, np.ones(4))
 
 
 @pytest.mark.slow

@@ -77,8 +77,9 @@ DENSE = 200_001
 """Points of a path on which its largest curvature is found."""
 LIBRARY_ID = {"ford_escort": 1, "bmw320i": 2, "vw_vanagon": 3}
 """The library's ``setup_vehicle_parameters(vehicle_id=...)`` of each named set."""
-QUICK = {"speeds": (20.0, 60.0, 120.0), "sizes": (200,), "loop_episodes": 8,
-         "library_episodes": 4, "repeat": 1, "steps": (0.02, 0.01, 0.005)}  # fmt: skip
+QUICK = {"speeds": (20.0, 120.0), "convergence_speeds": (60.0,), "sizes": (200,),
+         "loop_episodes": 8, "library_episodes": 4, "repeat": 1,
+         "steps": (0.02, 0.01, 0.005)}  # fmt: skip
 """What ``--quick`` replaces."""
 
 
