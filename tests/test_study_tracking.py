@@ -52,6 +52,7 @@ def test_tracking_none_changes_no_byte(tmp_path):
     assert not any(k.startswith("driven") for s in summary["policies"].values() for k in s)
 
 
+@pytest.mark.slow  # the tracked study fixture: seconds
 def test_the_driven_columns_are_tracks_figures(tracked):
     res, out = tracked
     header = (out / "episodes.csv").read_text().splitlines()[0].split(",")
@@ -86,6 +87,7 @@ def driven_rows(d: Driven, rows: slice) -> Driven:
     return Driven(**{f.name: getattr(d, f.name)[rows] for f in fields(Driven)})
 
 
+@pytest.mark.slow  # the tracked study fixture: seconds
 def test_the_summary_and_the_markdown_carry_the_driven_figures(tracked):
     res, out = tracked
     summary = json.loads((out / "summary.json").read_text())

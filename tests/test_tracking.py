@@ -201,6 +201,7 @@ def test_numpy_numbers_configure_as_python_ones():
     assert tracking_config("none") is None
 
 
+@pytest.mark.slow  # four lags driven over a whole window: seconds
 def test_a_lag_shorter_than_the_step_tends_to_the_ideal_actuator():
     v = np.array([8.0, 20.0, 30.0])
     ideal = track(v, 4.5 * v, SY, "quintic")
