@@ -11,15 +11,14 @@ arithmetic), so the labels do not depend on the blocks: any ``workers`` gives th
 
 from __future__ import annotations
 
-import multiprocessing
 from collections.abc import Mapping
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future
 from typing import Any
 
 import numpy as np
 
 from lc_env.validation import require_int
-from planner.parallel import sigterm_as_exit, worker_init
+from planner.parallel import spawned_pool
 
 __all__ = ["tracked_labels", "MAX_LABEL_WORKERS"]
 
@@ -59,24 +58,11 @@ def tracked_labels(
     if len(blocks) <= 1:
         return _label_block(X, a_lim, lane_width, family, tracking)
     y, feasible = np.empty(len(X)), np.empty(len(X), dtype=bool)
-    # spawn, as the study's workers: a forked child inherits thread pools that are not fork-safe.
-    context = multiprocessing.get_context("spawn")
-    others = set(multiprocessing.active_children())
-    pool = ProcessPoolExecutor(len(blocks), context, initializer=worker_init, initargs=(1,))
-    try:
-        with sigterm_as_exit():
-            futures: list[Future] = [
-                pool.submit(_label_block, X[b], a_lim, lane_width, family, dict(tracking))
-                for b in blocks
-            ]
-            for b, fut in zip(blocks, futures):
-                y[b], feasible[b] = fut.result()
-    except BaseException:
-        # Stop the other blocks at once rather than wait for them (the pool's shutdown would).
-        procs = [p for p in multiprocessing.active_children() if p not in others]
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            proc.terminate()
-        raise
-    pool.shutdown(wait=True)
+    with spawned_pool(len(blocks)) as pool:
+        futures: list[Future] = [
+            pool.submit(_label_block, X[b], a_lim, lane_width, family, dict(tracking))
+            for b in blocks
+        ]
+        for b, fut in zip(blocks, futures):
+            y[b], feasible[b] = fut.result()
     return y, feasible

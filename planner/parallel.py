@@ -9,6 +9,8 @@
 - :func:`sigterm_as_exit`: while the driver waits for workers, SIGTERM raises ``SystemExit``
   (status 143) instead of ending the process at once, so the executors' cleanup stops the
   workers and the output is left as it was.
+- :func:`spawned_pool`: a pool of spawned workers (both of the above) whose processes are
+  stopped at once when the block using it fails, rather than awaited.
 
 Connecting to Ray is :mod:`planner.ray_cluster`'s (the base install, which labels datasets in
 worker processes, never imports Ray).
@@ -23,13 +25,17 @@ import sys
 import threading
 from collections.abc import Iterator
 from types import FrameType
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
+
+if TYPE_CHECKING:
+    from concurrent.futures import ProcessPoolExecutor
 
 __all__ = [
     "limit_threads",
     "threads_limited",
     "worker_init",
     "sigterm_as_exit",
+    "spawned_pool",
 ]
 
 _THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -119,3 +125,33 @@ def sigterm_as_exit() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def spawned_pool(workers: int, threads: int = 1) -> Iterator[ProcessPoolExecutor]:
+    """A pool of ``workers`` spawned processes (:func:`worker_init` with ``threads`` each), with
+    SIGTERM as exit (:func:`sigterm_as_exit`) for the block. If the block raises (an error,
+    Ctrl-C, SIGTERM, a generator closed early), the pool's processes are terminated at once,
+    since the pool's own shutdown would wait for the work still running; otherwise the pool
+    shuts down normally."""
+    # Imported here: most importers of this module never start a pool.
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    # spawn, not fork: a forked child inherits the parent's BLAS and torch thread pools, which
+    # are not fork-safe, and fresh processes are what Ray's workers are too.
+    context = multiprocessing.get_context("spawn")
+    # The pool's processes are the children this process gains from here on (the pool has no
+    # public list of them).
+    others = set(multiprocessing.active_children())
+    pool = ProcessPoolExecutor(workers, context, initializer=worker_init, initargs=(threads,))
+    try:
+        with sigterm_as_exit():
+            yield pool
+    except BaseException:
+        procs = [p for p in multiprocessing.active_children() if p not in others]
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            proc.terminate()
+        raise
+    pool.shutdown(wait=True)

@@ -24,13 +24,12 @@ which of its running shards a dead process held, so the message names all of the
 
 from __future__ import annotations
 
-import multiprocessing
 from collections.abc import Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from planner.evaluation.shards import ShardJob, ShardOutput, run_shard
-from planner.parallel import limit_threads, sigterm_as_exit, threads_limited, worker_init
+from planner.parallel import limit_threads, sigterm_as_exit, spawned_pool, threads_limited
 from planner.ray_cluster import RAY_INSTALL_HINT, start_ray
 
 __all__ = ["ShardError", "serial", "processes", "ray_tasks", "RAY_INSTALL_HINT"]
@@ -76,45 +75,27 @@ def _running(jobs: Sequence[ShardJob]) -> str:
 
 def processes(jobs: Sequence[ShardJob], workers: int, threads: int = 1) -> Iterator[ShardOutput]:
     """Run the shards in ``workers`` spawned processes of ``threads`` threads each."""
-    # spawn, not fork: a forked child inherits the parent's BLAS and torch thread pools, which
-    # are not fork-safe, and fresh processes are what Ray's workers are too.
-    context = multiprocessing.get_context("spawn")
     pending: dict[Future, ShardJob] = {}
     queue = list(jobs)[::-1]
-    # The pool's worker processes are the children this process gains from here on (the pool
-    # has no public list of them).
-    others = set(multiprocessing.active_children())
-    pool = ProcessPoolExecutor(workers, context, initializer=worker_init, initargs=(threads,))
-    try:
-        with sigterm_as_exit():
-            while queue or pending:
-                while queue and len(pending) < 2 * workers:
-                    job = queue.pop()
-                    pending[pool.submit(_pooled_shard, job)] = job
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in sorted(done, key=lambda f: pending[f].index):
-                    job = pending[fut]
-                    try:
-                        out = fut.result()
-                    except BrokenProcessPool as exc:
-                        # Every running shard fails with the pool: which one's process died
-                        # is not known, so name them all.
-                        raise ShardError(f"{_running(list(pending.values()))} failed: "
-                                         f"{_why(exc)}") from None  # fmt: skip
-                    except Exception as exc:
-                        raise _failed(job, exc) from None
-                    del pending[fut]
-                    yield out
-    except BaseException:
-        # Do not wait for shards still running: the study is over, so stop their processes
-        # (the pool's own shutdown would wait for them).
-        procs = [p for p in multiprocessing.active_children() if p not in others]
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            proc.terminate()
-        raise
-    else:
-        pool.shutdown(wait=True)
+    with spawned_pool(workers, threads) as pool:
+        while queue or pending:
+            while queue and len(pending) < 2 * workers:
+                job = queue.pop()
+                pending[pool.submit(_pooled_shard, job)] = job
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in sorted(done, key=lambda f: pending[f].index):
+                job = pending[fut]
+                try:
+                    out = fut.result()
+                except BrokenProcessPool as exc:
+                    # Every running shard fails with the pool: which one's process died is
+                    # not known, so name them all.
+                    raise ShardError(f"{_running(list(pending.values()))} failed: "
+                                     f"{_why(exc)}") from None  # fmt: skip
+                except Exception as exc:
+                    raise _failed(job, exc) from None
+                del pending[fut]
+                yield out
 
 
 def _ray_shard(job: ShardJob, threads: int) -> ShardOutput:
